@@ -1,0 +1,49 @@
+#pragma once
+/// Scenario files (JSON, docs/scenario.md): vessel, instrument, forces, fusion, sim, trajectory.
+/// Built-in scenarios are compiled into the library from scenarios/*.json.
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "angioforce/sim/model.hpp"
+#include "angioforce/sim/trajectory.hpp"
+
+namespace af {
+
+/// Every input problem (files, JSON, values, trajectories): a one-line message that names the
+/// place ("bend.json:12:5: ...", "scenario.json: instrument.radius_m = -0.001 must be > 0").
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string source;         ///< "built-in" or the file path
+  nlohmann::json json;        ///< the scenario after defaults and --set overrides
+  ModelSpec spec;             ///< ready for build_model
+  std::optional<Trajectory> trajectory;  ///< the scenario's own trajectory, if it has one
+};
+
+/// (name, one-line description) of every built-in scenario, sorted by name.
+std::vector<std::pair<std::string, std::string>> builtin_scenarios();
+
+/// Loads a built-in scenario by name or a JSON file by path, applies `overrides`
+/// ("key.path=value", value parsed as JSON, else as a string), validates everything.
+/// Throws InputError.
+Scenario load_scenario(const std::string& name_or_path,
+                       const std::vector<std::string>& overrides = {});
+
+/// Reads a trajectory CSV with header `t,insertion,rotation` (s, m, rad). Throws InputError
+/// naming file and line.
+Trajectory load_trajectory_csv(const std::string& path);
+
+/// Loads fusion weights written by `angioforce calibrate` (weights.json). Throws InputError.
+FusionWeights load_weights_json(const std::string& path);
+
+}  // namespace af

@@ -1,0 +1,28 @@
+#pragma once
+/// Trace CSV: the columns of DESIGN.md §3, in SI. Written atomically (temp file + rename) so a
+/// failed run never leaves a half-written output.
+
+#include <string>
+#include <vector>
+
+#include "angioforce/sim/model.hpp"
+
+namespace af {
+
+/// "t,insertion,rotation,tip_x,tip_y,tip_z,f_collision,f_friction,f_blood,f_viscous,f_sum,
+/// f_fused,f_proximal,torque_proximal,contacts"
+const char* trace_header() noexcept;
+
+/// Writes reports to `path` atomically. Throws InputError when the file cannot be written.
+void write_trace_csv(const std::string& path, const std::vector<StepReport>& reports);
+
+/// One trace row as read back; a column that was empty (e.g. blood/viscous in a reference
+/// trace) reads as NaN.
+using TraceRow = StepReport;
+
+/// Reads a trace CSV (ours, MuJoCo's reference, or measured data with at least
+/// t,f_collision,f_friction,f_proximal — see docs/calibration.md). Throws InputError naming
+/// file, line and column for missing columns, unparsable numbers, non-monotone t.
+std::vector<TraceRow> read_trace_csv(const std::string& path);
+
+}  // namespace af

@@ -1,0 +1,139 @@
+#pragma once
+/// The engine's static model, dynamic state and scratch workspace (MuJoCo/Drake split), and the
+/// step function that advances them. DESIGN.md §2.
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "angioforce/forces/forces.hpp"
+#include "angioforce/fusion/fusion.hpp"
+#include "angioforce/instrument/instrument.hpp"
+#include "angioforce/vessel/lumen.hpp"
+
+namespace af {
+
+/// Everything needed to build a Model; filled by the scenario loader or by code.
+struct ModelSpec {
+  std::string name = "unnamed";
+  std::shared_ptr<const Lumen> lumen;  ///< shared: immutable and may back several models
+  AccessPort access;
+  InstrumentParams instrument;
+  ForceParams forces;
+  FusionWeights fusion;
+  double dt = 1.0e-3;                  ///< [s] time step
+  double gravity = 0.0;                ///< [m/s^2] along -z; 0 by default (buoyancy ~ weight)
+  /// [1/s] mass-proportional damping of the rod (blood and tissue damping not in the models)
+  double mass_damping = 20.0;
+  /// [s] stiffness-proportional (Rayleigh) damping of bending and torsion
+  double stiffness_damping = 1.0e-4;
+  /// blood flow and viscous forces are applied to the rod dynamics (not only reported)
+  bool apply_flow_forces = true;
+};
+
+/// Immutable, validated model. Build with `build_model`.
+struct Model {
+  ModelSpec spec;
+  // derived, all SI
+  int n_nodes = 0;
+  double h = 0.0;                 ///< [m] rest node spacing
+  double node_mass = 0.0;         ///< [kg]
+  double node_inertia = 0.0;      ///< [kg m^2] polar inertia of one edge about its axis
+  double stretch_stiffness = 0.0; ///< [N/m] EA/h
+  double bend_stiffness = 0.0;    ///< [N m^2] EI
+  double twist_stiffness = 0.0;   ///< [N m^2] GJ
+  double contact_area = 0.0;      ///< [m^2] S = pi r^2 (paper eq. 2)
+};
+
+/// Validates `spec` (throws std::invalid_argument naming the field and value) and derives.
+Model build_model(ModelSpec spec);
+
+/// Input from the device for one step.
+struct DeviceInput {
+  double insertion = 0.0;  ///< [m] instrument length past the access point
+  double rotation = 0.0;   ///< [rad] axial rotation of the proximal end
+};
+
+/// Bit flags of StepReport::events.
+enum StepEvent : std::uint32_t {
+  kEventExcessiveDeformation = 1u << 0,  ///< some element exceeded max_deformation
+  kEventNonFinite = 1u << 1,             ///< the state went non-finite; forces zeroed, state reset
+  kEventInputRejected = 1u << 2,         ///< input not finite or out of range; previous kept
+};
+
+/// What one step reports (DESIGN.md §3). Forces [N], torque [N m], lengths [m].
+struct StepReport {
+  double t = 0.0;
+  double insertion = 0.0;
+  double rotation = 0.0;
+  Vec3 p_tip = Vec3::Zero();
+  double f_collision = 0.0;
+  double f_friction = 0.0;
+  double f_blood = 0.0;
+  double f_viscous = 0.0;
+  double f_sum = 0.0;
+  double f_fused = 0.0;
+  double f_proximal = 0.0;       ///< axial reaction at the driven end, > 0 resists insertion
+  double torque_proximal = 0.0;  ///< reaction torque at the driven end, > 0 resists rotation
+  int contacts = 0;              ///< contact elements (nodes) touching the wall
+  double max_deformation = 0.0;  ///< [m] largest wall deformation dX this step
+  std::uint32_t events = 0;      ///< StepEvent bits
+  std::array<double, kNumComponents> components() const noexcept {
+    return {f_collision, f_friction, f_blood, f_viscous};
+  }
+};
+
+/// Per-node contact result of the last step (for views and tests).
+struct NodeContact {
+  double deformation = 0.0;   ///< [m] dX, 0 when not in contact
+  double normal_force = 0.0;  ///< [N] F_c of the element
+  double friction_force = 0.0;///< [N] |F_f| of the element
+  Vec3 n_wall = Vec3::UnitX();
+};
+
+/// Dynamic state: everything that changes per step. Sized by `make_state`.
+struct State {
+  double t = 0.0;                  ///< [s]
+  DeviceInput input;               ///< last accepted input
+  std::vector<Vec3> x;             ///< [m] node positions, 0 = proximal end, n-1 = tip
+  std::vector<Vec3> v;             ///< [m/s] node velocities
+  std::vector<double> twist;       ///< [rad] edge rotation angle about its axis (n-1 edges)
+  std::vector<double> twist_rate;  ///< [rad/s]
+  std::vector<double> deformation; ///< [m] last dX per node (for the damping term of eq. 1)
+  std::vector<std::int32_t> hints; ///< lumen query hints per node
+  std::vector<NodeContact> contact;///< last step's per-node contact
+  StepReport report;               ///< last step's report
+  std::uint64_t n_steps = 0;
+  std::uint64_t n_faults = 0;      ///< steps that hit kEventNonFinite
+};
+
+/// Scratch memory for `step`, allocated once.
+struct Workspace {
+  std::vector<LumenSample> samples;
+  std::vector<double> band;        ///< banded system matrix storage
+  std::vector<double> rhs;
+  std::vector<double> sol;
+  std::vector<Vec3> f_ext;         ///< [N] explicit external forces per node
+  std::vector<double> tdiag, tsub, trhs, tsol;  ///< torsion tridiagonal system
+  std::vector<double> node_damp;   ///< [N s/m] isotropic implicit damping per node
+  std::vector<Vec3> contact_n;     ///< per-node contact normal of this step
+  std::vector<double> contact_k;   ///< [N/m] per-node contact stiffness (implicit)
+  std::vector<double> friction_c;  ///< [N s/m] per-node friction viscous coefficient
+};
+
+/// Creates the initial state: tip at the access point (insertion 0), rod straight in the sheath.
+State make_state(const Model& m);
+Workspace make_workspace(const Model& m);
+
+/// Advances one step of dt with `input`. noexcept and allocation-free; on a non-finite state it
+/// zeroes every force in the report, sets kEventNonFinite, counts it and resets the rod to the
+/// straight sheath configuration at the current insertion.
+void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noexcept;
+
+/// Moves the instrument from its current insertion to `input` quasi-statically over `duration`
+/// seconds of steps (used to start a trajectory that does not begin at 0). Not for real time.
+void feed_to(const Model& m, State& s, Workspace& w, const DeviceInput& input, double duration);
+
+}  // namespace af

@@ -1,0 +1,84 @@
+#pragma once
+/// Procedural lumen: a centerline tree swept as circular tubes, and the built-in phantoms.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "angioforce/vessel/lumen.hpp"
+
+namespace af {
+
+/// Lumen made of the tree's segments swept as tubes whose radius varies linearly along each
+/// segment (truncated cones); branches overlap at bifurcations and the lumen is their union
+/// (a point's clearance is the largest over the segments near it). Nearest-segment search uses
+/// a uniform grid built once at construction; a query touches a bounded number of cells.
+class TubeLumen final : public Lumen {
+ public:
+  /// Validates the tree (throws std::invalid_argument naming the problem) and builds the index.
+  explicit TubeLumen(CenterlineTree tree);
+  ~TubeLumen() override;
+
+  void query_batch(std::span<const Vec3> points, std::span<LumenSample> out,
+                   std::span<std::int32_t> hints) const noexcept override;
+  const CenterlineTree& centerline() const noexcept override;
+  void bounds(Vec3& lo, Vec3& hi) const noexcept override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// A procedural phantom: its centerline tree, the access port, and a one-line description.
+struct Phantom {
+  CenterlineTree tree;
+  AccessPort access;
+  std::string description;
+};
+
+/// `straight`: one straight tube along +x starting at the origin; access at the origin.
+struct StraightParams {
+  double length = 0.20;           ///< [m]
+  double radius = 4.0e-3;         ///< [m] lumen radius
+  double wall_thickness = 0.4e-3; ///< [m] (paper §III.A)
+  double flow_rate = 0.0;         ///< [m^3/s]
+};
+Phantom make_straight(const StraightParams& p);
+
+/// `stenosis`: a straight tube whose radius narrows smoothly (cosine profile) to
+/// (1 - severity) of the nominal radius at `center` over `stenosis_length`.
+struct StenosisParams {
+  double length = 0.20;            ///< [m]
+  double radius = 4.0e-3;          ///< [m] nominal lumen radius
+  double wall_thickness = 0.4e-3;  ///< [m]
+  double severity = 0.5;           ///< [-] diameter reduction at the throat, 0..0.95
+  double center = 0.10;            ///< [m] throat position along the tube
+  double stenosis_length = 0.02;   ///< [m] length of the narrowed region
+  double flow_rate = 0.0;          ///< [m^3/s]
+};
+Phantom make_stenosis(const StenosisParams& p);
+
+/// `bend`: the paper's validation model (Fig. 8): a straight inlet along +x, one circular bend
+/// of `bend_angle` with centerline radius `bend_radius` in the x-y plane, a straight outlet.
+struct BendParams {
+  double inlet_length = 0.03;      ///< [m]
+  double bend_radius = 0.03;       ///< [m] radius of curvature of the centerline in the bend
+  double bend_angle = 0.5236;      ///< [rad]
+  double outlet_length = 0.06;     ///< [m]
+  double radius = 4.0e-3;          ///< [m] lumen radius
+  double wall_thickness = 0.4e-3;  ///< [m]
+  double flow_rate = 0.0;          ///< [m^3/s]
+};
+Phantom make_bend(const BendParams& p);
+
+/// `aortic-arch`: femoral access, external iliac, descending aorta, arch, and the
+/// brachiocephalic trunk, left common carotid and left subclavian arteries, with anatomical
+/// dimensions and flows (sources in docs/anatomy.md).
+struct AorticArchParams {
+  double scale = 1.0;               ///< [-] uniform size scale of the whole tree
+  double cardiac_output = 8.33e-5;  ///< [m^3/s] 5 L/min
+  double wall_thickness = 0.4e-3;   ///< [m]
+};
+Phantom make_aortic_arch(const AorticArchParams& p);
+
+}  // namespace af
