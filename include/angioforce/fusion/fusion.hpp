@@ -29,7 +29,8 @@ FusionWeights weights_from_variances(const std::array<double, kNumComponents>& v
                                      const std::array<bool, kNumComponents>& used);
 
 /// Weights given directly; they are checked (finite, >= 0, sum 1 within 1e-9 over the used
-/// components) and stored unnormalized. Throws std::invalid_argument otherwise.
+/// components) and stored unnormalized; weights of unused components are ignored and stored as
+/// 0. Throws std::invalid_argument otherwise.
 FusionWeights weights_given(const std::array<double, kNumComponents>& w,
                             const std::array<bool, kNumComponents>& used);
 
@@ -38,7 +39,8 @@ double calc_total_variance(const std::array<double, kNumComponents>& w,
                            const std::array<double, kNumComponents>& variance,
                            const std::array<bool, kNumComponents>& used) noexcept;
 
-/// F_z = sum W_i F_i (eq. 12) [N].
+/// F_z = sum W_i F_i (eq. 12) [N] over the used components (unused ones may be NaN, e.g. blood
+/// in a reference trace). Returns 0 when a used force or weight is not finite (haptic path).
 double calc_fused_force(const FusionWeights& weights,
                         const std::array<double, kNumComponents>& f) noexcept;
 

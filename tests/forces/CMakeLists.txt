@@ -1,0 +1,1 @@
+af_test(forces_test SOURCES forces_test.cpp DEPS af_forces)

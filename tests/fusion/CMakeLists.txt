@@ -1,0 +1,1 @@
+af_test(fusion_test SOURCES fusion_test.cpp DEPS af_fusion)

@@ -1,0 +1,1 @@
+af_test(instrument_test SOURCES instrument_test.cpp DEPS af_instrument)
