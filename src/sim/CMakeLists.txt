@@ -1,3 +1,2 @@
-# owned by the sim module; replaced by af_module(...) once it has sources
-add_library(af_sim INTERFACE)
-target_include_directories(af_sim INTERFACE ${PROJECT_SOURCE_DIR}/include)
+af_module(sim SOURCES model.cpp step.cpp trajectory.cpp simulate.cpp
+          DEPS af_vessel af_instrument af_forces af_fusion)

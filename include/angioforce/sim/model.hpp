@@ -23,8 +23,8 @@ struct ModelSpec {
   InstrumentParams instrument;
   ForceParams forces;
   FusionWeights fusion;
-  double dt = 1.0e-3;                  ///< [s] time step
-  double gravity = 0.0;                ///< [m/s^2] along -z; 0 by default (buoyancy ~ weight)
+  double dt = 1.0e-3;    ///< [s] time step
+  double gravity = 0.0;  ///< [m/s^2] along -z; 0 by default (buoyancy ~ weight)
   /// [1/s] mass-proportional damping of the rod (blood and tissue damping not in the models)
   double mass_damping = 20.0;
   /// [s] stiffness-proportional (Rayleigh) damping of bending and torsion
@@ -38,13 +38,13 @@ struct Model {
   ModelSpec spec;
   // derived, all SI
   int n_nodes = 0;
-  double h = 0.0;                 ///< [m] rest node spacing
-  double node_mass = 0.0;         ///< [kg]
-  double node_inertia = 0.0;      ///< [kg m^2] polar inertia of one edge about its axis
-  double stretch_stiffness = 0.0; ///< [N/m] EA/h
-  double bend_stiffness = 0.0;    ///< [N m^2] EI
-  double twist_stiffness = 0.0;   ///< [N m^2] GJ
-  double contact_area = 0.0;      ///< [m^2] S = pi r^2 (paper eq. 2)
+  double h = 0.0;                  ///< [m] rest node spacing
+  double node_mass = 0.0;          ///< [kg]
+  double node_inertia = 0.0;       ///< [kg m^2] polar inertia of one edge about its axis
+  double stretch_stiffness = 0.0;  ///< [N/m] EA/h
+  double bend_stiffness = 0.0;     ///< [N m^2] EI
+  double twist_stiffness = 0.0;    ///< [N m^2] GJ
+  double contact_area = 0.0;       ///< [m^2] S = pi r^2 (paper eq. 2)
 };
 
 /// Validates `spec` (throws std::invalid_argument naming the field and value) and derives.
@@ -87,40 +87,49 @@ struct StepReport {
 
 /// Per-node contact result of the last step (for views and tests).
 struct NodeContact {
-  double deformation = 0.0;   ///< [m] dX, 0 when not in contact
-  double normal_force = 0.0;  ///< [N] F_c of the element
-  double friction_force = 0.0;///< [N] |F_f| of the element
+  double deformation = 0.0;     ///< [m] dX, 0 when not in contact
+  double normal_force = 0.0;    ///< [N] F_c of the element
+  double friction_force = 0.0;  ///< [N] |F_f| of the element
   Vec3 n_wall = Vec3::UnitX();
 };
 
 /// Dynamic state: everything that changes per step. Sized by `make_state`.
 struct State {
-  double t = 0.0;                  ///< [s]
-  DeviceInput input;               ///< last accepted input
-  std::vector<Vec3> x;             ///< [m] node positions, 0 = proximal end, n-1 = tip
-  std::vector<Vec3> v;             ///< [m/s] node velocities
-  std::vector<double> twist;       ///< [rad] edge rotation angle about its axis (n-1 edges)
-  std::vector<double> twist_rate;  ///< [rad/s]
-  std::vector<double> deformation; ///< [m] last dX per node (for the damping term of eq. 1)
-  std::vector<std::int32_t> hints; ///< lumen query hints per node
-  std::vector<NodeContact> contact;///< last step's per-node contact
-  StepReport report;               ///< last step's report
+  double t = 0.0;                    ///< [s]
+  DeviceInput input;                 ///< last accepted input
+  std::vector<Vec3> x;               ///< [m] node positions, 0 = proximal end, n-1 = tip
+  std::vector<Vec3> v;               ///< [m/s] node velocities
+  std::vector<double> twist;         ///< [rad] edge rotation angle about its axis (n-1 edges)
+  std::vector<double> twist_rate;    ///< [rad/s]
+  std::vector<double> deformation;   ///< [m] last dX per node (for the damping term of eq. 1)
+  std::vector<std::int32_t> hints;   ///< lumen query hints per node
+  std::vector<NodeContact> contact;  ///< last step's per-node contact
+  /// [N] user-applied external force per node (tests, magnetic steering); zero by default
+  std::vector<Vec3> f_applied;
+  StepReport report;  ///< last step's report
   std::uint64_t n_steps = 0;
-  std::uint64_t n_faults = 0;      ///< steps that hit kEventNonFinite
+  std::uint64_t n_faults = 0;  ///< steps that hit kEventNonFinite
 };
 
 /// Scratch memory for `step`, allocated once.
 struct Workspace {
-  std::vector<LumenSample> samples;
-  std::vector<double> band;        ///< banded system matrix storage
-  std::vector<double> rhs;
-  std::vector<double> sol;
-  std::vector<Vec3> f_ext;         ///< [N] explicit external forces per node
-  std::vector<double> tdiag, tsub, trhs, tsol;  ///< torsion tridiagonal system
-  std::vector<double> node_damp;   ///< [N s/m] isotropic implicit damping per node
-  std::vector<Vec3> contact_n;     ///< per-node contact normal of this step
-  std::vector<double> contact_k;   ///< [N/m] per-node contact stiffness (implicit)
-  std::vector<double> friction_c;  ///< [N s/m] per-node friction viscous coefficient
+  std::vector<LumenSample> samples;       ///< lumen answers for the free nodes
+  std::vector<double> band;               ///< banded system matrix (3 DOF per node, half-band 8)
+  std::vector<double> band_full;          ///< copy of the unfactored matrix for the reaction
+  std::vector<double> rhs;                ///< [N] right-hand side, then the solution dx [m]
+  std::vector<double> dx;                 ///< [m] position increments of all nodes
+  std::vector<Vec3> f;                    ///< [N] explicit forces per node at the start of the step
+  std::vector<double> tdiag, tsub, trhs;  ///< torsion tridiagonal system
+  std::vector<double> dphi;               ///< [rad] twist increments of all edges
+  std::vector<double> immersed;           ///< [m] immersed length of each node's cell
+  std::vector<Vec3> contact_n;            ///< per-node contact normal of this step
+  std::vector<double> contact_k;          ///< [N/m] per-node implicit contact stiffness
+  std::vector<double> contact_d;          ///< [N s/m] per-node contact damping D
+  std::vector<double> contact_f0;         ///< [N] spring part of F_c at the start of the step
+  std::vector<double> friction_c;         ///< [N s/m] per-node regularized friction coefficient
+  std::vector<double> viscous_c;          ///< [N s/m] per-node Stokes coefficient k eta l
+  std::vector<Vec3> blood_v;              ///< [m/s] mean blood velocity at each node
+  std::vector<double> blood_f;            ///< [N] |F_b| of each node
 };
 
 /// Creates the initial state: tip at the access point (insertion 0), rod straight in the sheath.

@@ -1,0 +1,124 @@
+#include "angioforce/sim/model.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "sim_internal.hpp"
+
+namespace af {
+namespace {
+
+void require(bool ok, const char* field, double value, const char* rule) {
+  if (ok) return;
+  std::ostringstream msg;
+  msg.precision(6);
+  msg << field << " = " << value << " " << rule;
+  throw std::invalid_argument(msg.str());
+}
+
+bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
+bool finite_nonneg(double v) { return std::isfinite(v) && v >= 0.0; }
+
+}  // namespace
+
+Model build_model(ModelSpec spec) {
+  // validate what the rest of the engine relies on
+  if (!spec.lumen) throw std::invalid_argument("model: no vessel lumen given");
+  validate(spec.instrument);
+  require(finite_positive(spec.dt) && spec.dt <= 0.01, "sim.dt_s", spec.dt,
+          "must be in (0, 0.01] s");
+  require(std::isfinite(spec.gravity), "sim.gravity_m_s2", spec.gravity, "must be finite");
+  require(finite_nonneg(spec.mass_damping), "sim.mass_damping_per_s", spec.mass_damping,
+          "must be >= 0");
+  require(finite_nonneg(spec.stiffness_damping), "sim.stiffness_damping_s", spec.stiffness_damping,
+          "must be >= 0");
+  require(all_finite(spec.access.point), "vessel.access.point_m", spec.access.point.norm(),
+          "must be finite");
+  const double dn = spec.access.direction.norm();
+  require(std::isfinite(dn) && dn > 1e-12, "vessel.access.direction |d|", dn,
+          "must be a finite non-zero vector");
+  spec.access.direction /= dn;
+  const CollisionParams& c = spec.forces.collision;
+  require(finite_positive(c.wall_modulus), "forces.collision.wall_modulus_pa", c.wall_modulus,
+          "must be > 0");
+  require(finite_positive(c.max_deformation), "forces.collision.max_deformation_m",
+          c.max_deformation, "must be > 0");
+  require(finite_nonneg(c.damping_ratio), "forces.collision.damping_ratio", c.damping_ratio,
+          "must be >= 0");
+  require(finite_positive(c.stiff_wall_stiffness), "forces.collision.stiff_wall_stiffness_n_per_m2",
+          c.stiff_wall_stiffness, "must be > 0");
+  require(finite_nonneg(spec.forces.friction.mu), "forces.friction.mu", spec.forces.friction.mu,
+          "must be >= 0");
+  require(finite_positive(spec.forces.friction.stick_velocity),
+          "forces.friction.stick_velocity_m_s", spec.forces.friction.stick_velocity, "must be > 0");
+  require(finite_nonneg(spec.forces.blood.viscosity), "forces.blood.viscosity_pa_s",
+          spec.forces.blood.viscosity, "must be >= 0");
+  require(finite_nonneg(spec.forces.viscous.stokes_k), "forces.viscous.stokes_k",
+          spec.forces.viscous.stokes_k, "must be >= 0");
+  double wsum = 0.0;
+  for (int i = 0; i < kNumComponents; ++i) {
+    const double wi = spec.fusion.w[static_cast<std::size_t>(i)];
+    require(std::isfinite(wi), "fusion.weights", wi, "must be finite");
+    if (spec.fusion.used[static_cast<std::size_t>(i)]) wsum += wi;
+  }
+  require(std::abs(wsum - 1.0) < 1e-6, "fusion weights sum", wsum, "must be 1");
+
+  // derive the discretization
+  Model m;
+  const InstrumentParams& ip = spec.instrument;
+  m.n_nodes = ip.n_nodes;
+  m.h = ip.segment_length();
+  m.node_mass = ip.density * ip.area() * m.h;
+  m.node_inertia = ip.density * ip.polar_moment() * m.h;
+  m.stretch_stiffness = ip.young_modulus * ip.area() / m.h;
+  m.bend_stiffness = ip.bending_stiffness();
+  m.twist_stiffness = ip.torsional_stiffness();
+  m.contact_area = kPi * ip.radius * ip.radius;
+  m.spec = std::move(spec);
+  return m;
+}
+
+State make_state(const Model& m) {
+  const auto n = static_cast<std::size_t>(m.n_nodes);
+  State s;
+  s.x.resize(n);
+  s.v.assign(n, Vec3::Zero());
+  s.twist.assign(n - 1, 0.0);
+  s.twist_rate.assign(n - 1, 0.0);
+  s.deformation.assign(n, 0.0);
+  s.hints.assign(n, -1);
+  s.contact.assign(n, NodeContact{});
+  s.f_applied.assign(n, Vec3::Zero());
+  detail::place_in_sheath(m, s, 0.0, 0.0);
+  s.report.p_tip = s.x.back();
+  return s;
+}
+
+Workspace make_workspace(const Model& m) {
+  const auto n = static_cast<std::size_t>(m.n_nodes);
+  const std::size_t ndof = 3 * n;
+  Workspace w;
+  w.samples.resize(n);
+  w.band.assign(ndof * (detail::kBand + 1), 0.0);
+  w.band_full.assign(ndof * (detail::kBand + 1), 0.0);
+  w.rhs.assign(ndof, 0.0);
+  w.dx.assign(ndof, 0.0);
+  w.f.assign(n, Vec3::Zero());
+  w.tdiag.assign(n, 0.0);
+  w.tsub.assign(n, 0.0);
+  w.trhs.assign(n, 0.0);
+  w.dphi.assign(n, 0.0);
+  w.immersed.assign(n, 0.0);
+  w.contact_n.assign(n, Vec3::UnitX());
+  w.contact_k.assign(n, 0.0);
+  w.contact_d.assign(n, 0.0);
+  w.contact_f0.assign(n, 0.0);
+  w.friction_c.assign(n, 0.0);
+  w.viscous_c.assign(n, 0.0);
+  w.blood_v.assign(n, Vec3::Zero());
+  w.blood_f.assign(n, 0.0);
+  return w;
+}
+
+}  // namespace af

@@ -1,0 +1,23 @@
+#pragma once
+// Internals shared by the sim sources (not installed).
+#include "angioforce/sim/model.hpp"
+
+namespace af::detail {
+
+/// Half-bandwidth of the rod system: 3 DOF per node, bending couples nodes two apart.
+constexpr int kBand = 8;
+
+/// Distance of node i from the tip along the rod at rest [m].
+inline double material_from_tip(const Model& m, int i) noexcept {
+  return (m.n_nodes - 1 - i) * m.h;
+}
+
+/// First node inside the body at `insertion`: nodes [first_free, n) are free, the rest lie
+/// in the sheath. A node exactly at the access point still counts as in the sheath (it is the
+/// clamp).
+int first_free_node(const Model& m, double insertion) noexcept;
+
+/// Straight configuration: every node on the sheath axis at `insertion`, at rest.
+void place_in_sheath(const Model& m, State& s, double insertion, double rotation) noexcept;
+
+}  // namespace af::detail

@@ -1,0 +1,41 @@
+#include "angioforce/sim/simulate.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace af {
+
+std::vector<StepReport> simulate(const Model& m, const Trajectory& traj,
+                                 const SimulateOptions& opt) {
+  validate(traj);
+  State s = make_state(m);
+  Workspace w = make_workspace(m);
+  const double t0 = traj.t.front();
+  // a trajectory that starts inside the body: feed the rod there first (not recorded)
+  const DeviceInput first = traj.at(t0);
+  if (first.insertion > 0.0 || first.rotation != 0.0) {
+    const double feed_speed = 0.02;  // [m/s] slow enough to stay quasi-static
+    feed_to(m, s, w, first, std::max(0.1, first.insertion / feed_speed));
+    // let it settle for 0.2 s
+    feed_to(m, s, w, first, 0.2);
+  }
+  s.t = t0;
+  const double duration = traj.t.back() - t0;
+  const auto n_steps = static_cast<long long>(std::llround(duration / m.spec.dt));
+  const int every = std::max(1, opt.record_every);
+  std::vector<StepReport> out;
+  out.reserve(static_cast<std::size_t>(n_steps / every + 1));
+  const long long progress_every = std::max<long long>(1, n_steps / 200);
+  for (long long j = 1; j <= n_steps; ++j) {
+    const double t = t0 + static_cast<double>(j) * m.spec.dt;
+    step(m, s, w, traj.at(t));
+    s.t = t;  // no drift from summing dt
+    s.report.t = t;
+    if (j % every == 0) out.push_back(s.report);
+    if (opt.progress && j % progress_every == 0) opt.progress(static_cast<double>(j) / n_steps);
+  }
+  if (opt.progress) opt.progress(1.0);
+  return out;
+}
+
+}  // namespace af
