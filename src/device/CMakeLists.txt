@@ -1,3 +1,6 @@
-# owned by the device module; replaced by af_module(...) once it has sources
-add_library(af_device INTERFACE)
-target_include_directories(af_device INTERFACE ${PROJECT_SOURCE_DIR}/include)
+# Device link: the wire protocol, its transports (serial, UDP, pty), the host-side link with its
+# watchdog, and the device emulator. docs/protocol.md.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)
+af_module(device SOURCES protocol.cpp transport.cpp link.cpp emulator.cpp
+          DEPS af_sim PkgConfig::SERIALPORT)

@@ -1,0 +1,98 @@
+#pragma once
+/// The host side of the device protocol: handshake, sequence tracking, range checks and the
+/// watchdog (docs/protocol.md). Used by the haptic thread: every call after construction is
+/// noexcept and allocation-free.
+
+#include <cstdint>
+#include <memory>
+
+#include "angioforce/device/protocol.hpp"
+#include "angioforce/device/transport.hpp"
+#include "angioforce/runtime/live.hpp"
+
+namespace af {
+
+struct LinkConfig {
+  double watchdog = 0.050;            ///< [s] no motion sample for this long -> link lost
+  double heartbeat_interval = 0.020;  ///< [s] heartbeat when nothing else was sent this long
+  double need_hello_interval = 0.020; ///< [s] rate limit of "send hello" faults
+  std::uint32_t rate_hz = 1000;       ///< [Hz] announced in the hello-ack
+};
+
+/// Counters of the link; written by the haptic thread only.
+struct LinkStats {
+  proto::DecoderStats decoder;
+  std::uint64_t motion_accepted = 0;
+  std::uint64_t out_of_range = 0;     ///< motion outside the declared range: rejected
+  std::uint64_t bad_payload = 0;      ///< right size but not finite / inconsistent: rejected
+  std::uint64_t not_connected = 0;    ///< motion before a handshake: ignored
+  std::uint64_t sequence_gaps = 0;    ///< frames the device sent that never arrived
+  std::uint64_t handshakes = 0;
+  std::uint64_t watchdog_trips = 0;
+  std::uint64_t faults_received = 0;
+  std::uint64_t tx_failed = 0;        ///< frames the transport could not take
+  std::uint64_t forces_sent = 0;
+  std::uint16_t last_fault_code = 0;
+  /// frames dropped as malformed or rejected (decoder drops + bad payload + out of range)
+  std::uint64_t frames_dropped() const noexcept {
+    return decoder.frames_dropped() + bad_payload + out_of_range;
+  }
+};
+
+class DeviceLink {
+ public:
+  DeviceLink(std::unique_ptr<Transport> transport, LinkConfig config = {});
+
+  /// Reads everything available and handles it; calls `on_motion(const proto::Motion&,
+  /// std::uint16_t sequence)` for every accepted motion sample, in arrival order. `now` [s] is
+  /// the caller's monotonic clock. Then runs the watchdog and the heartbeat.
+  template <class OnMotion>
+  void poll(double now, OnMotion&& on_motion) noexcept {
+    std::uint8_t buf[512];
+    for (int chunk = 0; chunk < 64; ++chunk) {
+      const std::ptrdiff_t n = transport_->read(buf, sizeof buf);
+      if (n <= 0) break;
+      decoder_.push(buf, static_cast<std::size_t>(n), [&](const proto::Frame& f) {
+        proto::Motion m;
+        if (handle(now, f, m)) on_motion(static_cast<const proto::Motion&>(m), f.sequence);
+      });
+    }
+    stats_.decoder = decoder_.stats();
+    housekeeping(now);
+  }
+
+  /// Sends a force command answering `answered_sequence` (values must already be safe).
+  void send_force(const proto::Force& force) noexcept;
+
+  LinkState state() const noexcept { return state_; }
+  /// Capabilities of the connected device (valid once a hello was accepted).
+  const proto::Hello& caps() const noexcept { return caps_; }
+  bool has_caps() const noexcept { return has_caps_; }
+  const LinkStats& stats() const noexcept { return stats_; }
+  /// [s] time of the last accepted motion sample (caller's clock).
+  double last_motion_time() const noexcept { return last_motion_; }
+  int poll_fd() const noexcept { return transport_->poll_fd(); }
+  const Transport& transport() const noexcept { return *transport_; }
+
+ private:
+  bool handle(double now, const proto::Frame& f, proto::Motion& m) noexcept;
+  void housekeeping(double now) noexcept;
+  void send(const std::uint8_t* frame, std::size_t n, double now) noexcept;
+
+  std::unique_ptr<Transport> transport_;
+  LinkConfig config_;
+  proto::FrameDecoder decoder_;
+  LinkStats stats_;
+  LinkState state_ = LinkState::kHandshake;
+  proto::Hello caps_;
+  bool has_caps_ = false;
+  bool have_sequence_ = false;
+  std::uint16_t expected_sequence_ = 0;
+  std::uint16_t tx_sequence_ = 0;
+  double last_motion_ = 0.0;
+  double last_tx_ = -1.0e9;
+  double last_need_hello_ = -1.0e9;
+  double now_ = 0.0;
+};
+
+}  // namespace af

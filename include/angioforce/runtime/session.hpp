@@ -1,0 +1,113 @@
+#pragma once
+/// A haptic session: the fixed-rate haptic thread (engine step, safety, device link, snapshot),
+/// the recorder thread and the scene builder, behind the LiveSession contract (live.hpp).
+/// docs/runtime.md.
+///
+///   af::SessionOptions opt;                 // scenario "aortic-arch", virtual device, 1 kHz
+///   auto session = std::make_unique<af::HapticSession>(opt);   // throws af::InputError etc.
+///   session->start();                       // threads run; LiveSession calls work from now on
+///   ...                                     // session->post(cmd), read_snapshot(), metrics()
+///   session->stop();                        // or post(kStop), or wait() for --duration
+///   session->wait();                        // joins; telemetry() / link_stats() final
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "angioforce/fusion/fusion.hpp"
+#include "angioforce/runtime/live.hpp"
+#include "angioforce/runtime/safety.hpp"
+#include "angioforce/sim/trajectory.hpp"
+
+namespace af {
+
+struct LinkStats;
+
+/// Which engine force is commanded to the device.
+enum class FeedbackForce : std::uint8_t {
+  kFused = 0,     ///< F_z of the fusion (paper eq. 12): what the paper feeds back to the hand
+  kProximal = 1,  ///< the reaction the simulated rod transmits at the driven end
+};
+
+enum class LogLevel : std::uint8_t { kInfo, kWarning, kError };
+
+struct SessionOptions {
+  std::string scenario = "aortic-arch";  ///< built-in name or path of a scenario JSON
+  std::vector<std::string> overrides;    ///< "key.path=value" (as `simulate --set`)
+  std::optional<FusionWeights> weights;  ///< replaces the scenario's fusion weights
+  std::string weights_source;            ///< file the weights came from (for the recording)
+  /// "virtual", "serial:<path>[@baud]" or "udp:<host>:<port>"
+  std::string device = "virtual";
+  double rate = 1000.0;                  ///< [Hz] haptic rate; the scenario's dt becomes 1/rate
+  double duration = 0.0;                 ///< [s] of session time; 0 = until stopped
+  /// virtual device: play this trajectory; without one, the keys (UiCommand::kKeys) drive it
+  std::optional<Trajectory> trajectory;
+  double key_speed = 0.020;              ///< [m/s] push/pull speed of the keys
+  double key_rotation_speed = 1.0;       ///< [rad/s]
+  std::string record_path;               ///< .afrec to write; empty: no recording
+  double force_threshold = 0.5;          ///< [N] |f_proximal| warning and metric threshold
+  FeedbackForce feedback = FeedbackForce::kFused;
+  SafetyLimits safety;                   ///< clamps are min(these, the device's declared maxima)
+  bool realtime = true;                  ///< try SCHED_FIFO (warns through `log` when refused)
+  bool start_paused = false;
+  /// where the library's messages go (any thread); empty: dropped
+  std::function<void(LogLevel, const std::string&)> log;
+  /// device mode: one engine step per received motion sample (see docs/runtime.md)
+  double watchdog = 0.050;               ///< [s]
+};
+
+/// Implements LiveSession. Construct (loads, builds, opens the device; throws with a one-line
+/// message), start(), then stop()/wait(). Not copyable; destroy after wait().
+class HapticSession final : public LiveSession {
+ public:
+  explicit HapticSession(SessionOptions options);
+  ~HapticSession() override;
+  HapticSession(const HapticSession&) = delete;
+  HapticSession& operator=(const HapticSession&) = delete;
+
+  /// Starts the haptic, recorder and scene threads. Call once.
+  void start();
+  /// Asks the session to stop (any thread); wait() then returns soon.
+  void stop() noexcept;
+  /// Blocks until the session stopped (stop(), a kStop command, or `duration` elapsed), joins
+  /// the threads and finishes the recording (final metrics record).
+  void wait();
+  /// Like wait() but gives up after `seconds`; true when the session has stopped.
+  bool wait_for(double seconds);
+  bool running() const noexcept;
+
+  // LiveSession
+  bool read_snapshot(Snapshot& out) const override;
+  std::shared_ptr<const SceneInfo> scene() const override;
+  bool post(const UiCommand& command) override;
+  SessionMetrics metrics() const override;
+  std::vector<std::string> scenario_names() const override;
+
+  /// Loop telemetry (final after wait()).
+  LoopTelemetry telemetry() const;
+  /// Device link counters (zero for the virtual device); final after wait().
+  LinkStats link_stats() const;
+  /// Records the recorder could not take (ring full); 0 in a healthy session.
+  std::uint64_t records_lost() const noexcept;
+  /// Ticks the recorder wrote.
+  std::uint64_t records_written() const noexcept;
+  /// Whether SCHED_FIFO was granted to the haptic thread.
+  bool realtime_granted() const noexcept;
+  const SessionOptions& options() const noexcept;
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+/// One line of telemetry for humans: "ticks 5000, period p50 1000.0 us ...".
+std::string format_telemetry(const LoopTelemetry& t);
+/// One line per metric, for humans.
+std::string format_metrics(const SessionMetrics& m);
+
+}  // namespace af
