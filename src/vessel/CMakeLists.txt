@@ -1,3 +1,2 @@
-# owned by the vessel module; replaced by af_module(...) once it has sources
-add_library(af_vessel INTERFACE)
-target_include_directories(af_vessel INTERFACE ${PROJECT_SOURCE_DIR}/include)
+# procedural vessel lumen: centerline tree, tube lumen with a uniform-grid index, phantoms
+af_module(vessel SOURCES centerline.cpp tube_lumen.cpp phantoms.cpp)

@@ -9,6 +9,21 @@
 
 namespace af {
 
+/// Construction options of a TubeLumen (all have defaults; lengths in metres).
+struct TubeLumenOptions {
+  /// [m] open ends: the tube of a terminal branch end (no child within one lumen radius of the
+  /// end) and the start of every root branch (the access inlet) continue straight, with the end
+  /// radius, for this length, so that an instrument can leave through an outlet; 0 closes them
+  /// with a hemispherical cap.
+  double end_extension = 0.02;
+  /// [m] the spatial index answers exactly (the same as an exhaustive search over all segments)
+  /// wherever the best clearance is > -query_margin; farther out the answer is still defined
+  /// (a nearby segment, clearance negative) but not necessarily the exhaustive maximum.
+  double query_margin = 0.005;
+  /// [m] grid cell edge; 0 picks one from the radii (about a quarter of the largest radius).
+  double cell_size = 0.0;
+};
+
 /// Lumen made of the tree's segments swept as tubes whose radius varies linearly along each
 /// segment (truncated cones); branches overlap at bifurcations and the lumen is their union
 /// (a point's clearance is the largest over the segments near it). Nearest-segment search uses
@@ -16,13 +31,24 @@ namespace af {
 class TubeLumen final : public Lumen {
  public:
   /// Validates the tree (throws std::invalid_argument naming the problem) and builds the index.
-  explicit TubeLumen(CenterlineTree tree);
+  explicit TubeLumen(CenterlineTree tree, const TubeLumenOptions& options = {});
   ~TubeLumen() override;
+  TubeLumen(const TubeLumen&) = delete;
+  TubeLumen& operator=(const TubeLumen&) = delete;
 
   void query_batch(std::span<const Vec3> points, std::span<LumenSample> out,
                    std::span<std::int32_t> hints) const noexcept override;
   const CenterlineTree& centerline() const noexcept override;
   void bounds(Vec3& lo, Vec3& hi) const noexcept override;
+
+  /// The same answer computed by scanning every segment (no index, O(n_segments)); for tests
+  /// and tools, not for the haptic path.
+  LumenSample query_exhaustive(const Vec3& p) const noexcept;
+
+  /// Number of tube segments (hint values are segment indices in [0, n_segments())).
+  int n_segments() const noexcept;
+  /// Largest number of segments listed in one grid cell (the bound on work per query).
+  int max_cell_candidates() const noexcept;
 
  private:
   struct Impl;
@@ -38,10 +64,10 @@ struct Phantom {
 
 /// `straight`: one straight tube along +x starting at the origin; access at the origin.
 struct StraightParams {
-  double length = 0.20;           ///< [m]
-  double radius = 4.0e-3;         ///< [m] lumen radius
-  double wall_thickness = 0.4e-3; ///< [m] (paper §III.A)
-  double flow_rate = 0.0;         ///< [m^3/s]
+  double length = 0.20;            ///< [m]
+  double radius = 4.0e-3;          ///< [m] lumen radius
+  double wall_thickness = 0.4e-3;  ///< [m] (paper §III.A)
+  double flow_rate = 0.0;          ///< [m^3/s]
 };
 Phantom make_straight(const StraightParams& p);
 
@@ -77,7 +103,9 @@ Phantom make_bend(const BendParams& p);
 struct AorticArchParams {
   double scale = 1.0;               ///< [-] uniform size scale of the whole tree
   double cardiac_output = 8.33e-5;  ///< [m^3/s] 5 L/min
-  double wall_thickness = 0.4e-3;   ///< [m]
+  double wall_thickness = 0.4e-3;   ///< [m] used for every vessel unless the flag below is set
+  /// use per-vessel adult wall thicknesses (docs/anatomy.md) instead of `wall_thickness`
+  bool anatomical_wall_thickness = false;
 };
 Phantom make_aortic_arch(const AorticArchParams& p);
 
