@@ -123,9 +123,13 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
     const LumenSample& ls = w.samples[i];
     const double dX = r_inst - ls.clearance;
     if (!(dX > 0.0)) continue;
+    // one paper element covers the rod length 2r whose footprint is S = pi r^2: a node of
+    // length l_c carries K l_c / (2r), so the wall's stiffness per length does not depend on
+    // the discretization (docs/physics.md §3)
     const double l_c = (i == n - 1) ? 0.5 * h : h;
     const double k_wall =
-        calc_wall_stiffness(fp.collision.wall_modulus, m.contact_area, ls.wall_thickness);
+        calc_wall_stiffness(fp.collision.wall_modulus, m.contact_area, ls.wall_thickness) * l_c /
+        (2.0 * r_inst);
     double f_spring = 0.0;
     double kc = 0.0;
     if (dX <= fp.collision.max_deformation) {

@@ -17,7 +17,7 @@ struct CollisionParams {
   /// [-] damping of an element as a fraction of its critical damping 2 sqrt(K m)
   double damping_ratio = 1.0;
   /// [N/m per m of rod] stiffness of the wall beyond max_deformation, per unit rod length
-  double stiff_wall_stiffness = 2.0e4;
+  double stiff_wall_stiffness = 1.0e6;
 };
 
 /// Friction model (paper eq. 3-4).
