@@ -7,6 +7,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace af {
@@ -64,6 +65,14 @@ inline bool beats(double cl, int j, double best, int best_j) noexcept {
   return cl > best || (cl == best && j < best_j);
 }
 
+/// One entry of a grid cell's list: a segment and an upper bound of its clearance anywhere in
+/// the cell [m] (rounded up to float). Lists are sorted by decreasing bound, so a scan stops at
+/// the first entry whose bound is below the best clearance found so far.
+struct Item {
+  std::int32_t seg;
+  float ub;
+};
+
 /// Absolute slack [m] that keeps the cheap rejection tests conservative against rounding.
 constexpr double kSlack = 1e-12;
 /// Upper bound on grid cells; the cell edge grows until the grid fits.
@@ -84,13 +93,13 @@ struct TubeLumen::Impl {
   std::vector<SegCold> cold;
   Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();  // [m] lumen bounds
 
-  // uniform grid: cell (ix, iy, iz) lists items[offsets[c] .. offsets[c+1]) (segment indices,
-  // ascending); every cell lists at least one segment
+  // uniform grid: cell (ix, iy, iz) lists items[offsets[c] .. offsets[c+1]) (by decreasing
+  // clearance bound, ties by ascending segment index); every cell lists at least one segment
   Vec3 grid_lo = Vec3::Zero();
   double h = 0.0, inv_h = 0.0;  // [m], [1/m]
   int nx = 1, ny = 1, nz = 1;
   std::vector<std::uint32_t> offsets;
-  std::vector<std::int32_t> items;
+  std::vector<Item> items;
   int max_candidates = 0;
 
   void build_segments();
@@ -282,51 +291,53 @@ void TubeLumen::Impl::build_grid() {
     }
   }
 
-  // offsets, then pass 3: fill the lists (ascending segment index, as j ascends)
+  // offsets, then pass 3: fill the lists and sort each by decreasing bound
   offsets.assign(static_cast<std::size_t>(ncell) + 1, 0);
   for (std::int64_t c = 0; c < ncell; ++c) {
     const std::uint32_t k = std::max<std::uint32_t>(count[static_cast<std::size_t>(c)], 1);
     offsets[static_cast<std::size_t>(c) + 1] = offsets[static_cast<std::size_t>(c)] + k;
     max_candidates = std::max(max_candidates, static_cast<int>(k));
   }
-  items.assign(offsets.back(), -1);
+  items.assign(offsets.back(), Item{-1, 0.0f});
   std::vector<std::uint32_t> cursor(offsets.begin(), offsets.end() - 1);
   for (int j = 0; j < nseg; ++j)
     for_cells(j, [&](std::int64_t c, double cl, double slack) {
       const std::size_t cu = static_cast<std::size_t>(c);
       if (cl + slack < std::max(lower[cu], -margin)) return;
-      items[cursor[cu]++] = j;
+      const double ub = cl + slack;
+      float f = static_cast<float>(ub);
+      if (static_cast<double>(f) < ub)
+        f = std::nextafter(f, std::numeric_limits<float>::infinity());
+      items[cursor[cu]++] = Item{j, f};
     });
-  for (std::int64_t c = 0; c < ncell; ++c)
-    if (count[static_cast<std::size_t>(c)] == 0)
-      items[offsets[static_cast<std::size_t>(c)]] = rep[static_cast<std::size_t>(c)];
+  for (std::int64_t c = 0; c < ncell; ++c) {
+    const std::size_t cu = static_cast<std::size_t>(c);
+    if (count[cu] == 0) {
+      items[offsets[cu]] = Item{rep[cu], std::numeric_limits<float>::infinity()};
+      continue;
+    }
+    std::sort(items.begin() + offsets[cu], items.begin() + offsets[cu + 1],
+              [](const Item& a, const Item& b) {
+                return a.ub > b.ub || (a.ub == b.ub && a.seg < b.seg);
+              });
+  }
 }
 
 int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
                                   std::int32_t hint) const noexcept {
   const std::int64_t c = cell_of(px, py, pz);
-  const std::int32_t* first = items.data() + offsets[static_cast<std::size_t>(c)];
-  const std::int32_t* last = items.data() + offsets[static_cast<std::size_t>(c) + 1];
+  const Item* first = items.data() + offsets[static_cast<std::size_t>(c)];
+  const Item* last = items.data() + offsets[static_cast<std::size_t>(c) + 1];
   const int nseg = static_cast<int>(hot.size());
+  // a non-finite point has no meaningful answer; give a fixed one (its clearance is NaN)
+  if (!(std::isfinite(px) && std::isfinite(py) && std::isfinite(pz))) return first->seg;
 
-  // the hint (last step's winner) sets the bar, so most candidates are rejected without sqrt
-  double best = -std::numeric_limits<double>::infinity();
-  int best_j = nseg;
-  const bool use_hint = hint >= 0 && hint < nseg;
-  if (use_hint) {
-    best = clearance_of(eval_segment(hot[static_cast<std::size_t>(hint)], px, py, pz));
-    best_j = hint;
-  }
-  bool hint_listed = false;
-  auto scan = [&](bool skip_hint) {
-    for (const std::int32_t* it = first; it != last; ++it) {
-      const int j = *it;
-      if (skip_hint && j == hint) {
-        hint_listed = true;
-        continue;
-      }
-      const SegHot& s = hot[static_cast<std::size_t>(j)];
-      const SegEval e = eval_segment(s, px, py, pz);
+  // scan the list in decreasing-bound order; stop where no later entry can reach `best`
+  auto scan = [&](double best, int best_j) {
+    for (const Item* it = first; it != last; ++it) {
+      if (static_cast<double>(it->ub) < best) break;
+      const int j = it->seg;
+      const SegEval e = eval_segment(hot[static_cast<std::size_t>(j)], px, py, pz);
       // clearance <= radius, and |p - c| > radius - best + slack means clearance < best
       if (e.r < best) continue;
       const double m = e.r - best + kSlack;
@@ -337,17 +348,22 @@ int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
         best_j = j;
       }
     }
+    return std::pair<double, int>(best, best_j);
   };
-  scan(use_hint);
+  const double none = -std::numeric_limits<double>::infinity();
+  if (!(hint >= 0 && hint < nseg)) return scan(none, first->seg).second;
 
-  // an unlisted hint must not win (it could hide a listed segment); rescan without it
-  if (use_hint && !hint_listed && best_j == hint) {
-    best = -std::numeric_limits<double>::infinity();
-    best_j = nseg;
-    scan(false);
+  // the hint (last step's winner) sets the bar, so the scan usually stops at once. An unlisted
+  // hint cannot beat the cell's winner where that is > -margin (it was pruned below a listed
+  // segment); below that, check that a winning hint is listed, else scan without it
+  const double cl_hint =
+      clearance_of(eval_segment(hot[static_cast<std::size_t>(hint)], px, py, pz));
+  const auto [best, best_j] = scan(cl_hint, hint);
+  if (best_j == hint && !(best >= -options.query_margin)) {
+    bool listed = false;
+    for (const Item* it = first; it != last && !listed; ++it) listed = it->seg == hint;
+    if (!listed) return scan(none, nseg).second;
   }
-  // non-finite point: every comparison failed; answer with the first listed segment
-  if (best_j == nseg) best_j = *first;
   return best_j;
 }
 

@@ -1,1 +1,1 @@
-af_test(vessel_test SOURCES centerline_test.cpp tube_lumen_test.cpp DEPS af_vessel)
+af_test(vessel_test SOURCES centerline_test.cpp tube_lumen_test.cpp phantoms_test.cpp DEPS af_vessel)
