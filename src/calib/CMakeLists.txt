@@ -1,3 +1,3 @@
-# owned by the calib module; replaced by af_module(...) once it has sources
-add_library(af_calib INTERFACE)
-target_include_directories(af_calib INTERFACE ${PROJECT_SOURCE_DIR}/include)
+# calibration of the fusion weights against reference traces, weights.json, the HTML/SVG report
+af_module(calib SOURCES calibrate.cpp weights_json.cpp svg_plot.cpp report.cpp run.cpp
+          DEPS af_io af_sim af_fusion nlohmann_json::nlohmann_json)

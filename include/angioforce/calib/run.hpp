@@ -1,0 +1,39 @@
+#pragma once
+/// The whole calibration run behind `angioforce calibrate`: load the scenario, read each
+/// reference trace, derive its trajectory (t, insertion, rotation), run our engine on it, align,
+/// calibrate.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "angioforce/calib/calibrate.hpp"
+#include "angioforce/calib/weights_json.hpp"
+#include "angioforce/sim/trajectory.hpp"
+
+namespace af::calib {
+
+struct CalibConfig {
+  std::string scenario;                ///< built-in name or JSON path
+  std::vector<std::string> overrides;  ///< "key.path=value", as for simulate --set
+  std::vector<std::string> train;      ///< reference CSVs to calibrate on (>= 1)
+  std::vector<std::string> test;       ///< held-out reference CSVs (may be empty)
+  /// progress messages ("running bend on a.csv (24.0 s)"); may be empty
+  std::function<void(const std::string&)> log;
+};
+
+struct CalibRun {
+  std::vector<AlignedTrace> traces;  ///< training first, then held-out, in the given order
+  CalibResult result;
+  Provenance provenance;
+};
+
+/// The trajectory of a reference trace: its t, insertion and rotation columns (rotation may be
+/// absent: 0). Throws InputError naming `name` when insertion is missing or a value is bad.
+Trajectory trajectory_of(const std::vector<StepReport>& reference, const std::string& name);
+
+/// Runs everything; throws InputError (bad files, scenario, overrides) or std::invalid_argument
+/// (model validation) before anything is written.
+CalibRun run_calibration(const CalibConfig& config);
+
+}  // namespace af::calib

@@ -1,0 +1,82 @@
+// The calibration run: scenario + reference traces -> our engine on each trajectory -> aligned
+// traces -> calibration result.
+#include "angioforce/calib/run.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "angioforce/io/scenario.hpp"
+#include "angioforce/io/trace.hpp"
+#include "angioforce/sim/simulate.hpp"
+
+namespace af::calib {
+
+Trajectory trajectory_of(const std::vector<StepReport>& reference, const std::string& name) {
+  // t and insertion are required, rotation may be absent (an insertion-only rig): then 0
+  Trajectory traj;
+  if (reference.size() < 2)
+    throw InputError(name + ": reference has " + std::to_string(reference.size()) +
+                     " rows, need at least 2");
+  const bool has_rotation = std::isfinite(reference.front().rotation);
+  for (std::size_t k = 0; k < reference.size(); ++k) {
+    const StepReport& r = reference[k];
+    if (!std::isfinite(r.insertion))
+      throw InputError(name + ": row " + std::to_string(k + 1) +
+                       ": insertion is missing or empty; the reference's t, insertion "
+                       "(and rotation) columns give the trajectory to replay");
+    if (has_rotation != std::isfinite(r.rotation))
+      throw InputError(name + ": row " + std::to_string(k + 1) +
+                       ": rotation is empty in some rows only");
+    traj.t.push_back(r.t);
+    traj.insertion.push_back(r.insertion);
+    traj.rotation.push_back(has_rotation ? r.rotation : 0.0);
+  }
+  try {
+    validate(traj);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(name + ": trajectory: " + e.what());
+  }
+  return traj;
+}
+
+CalibRun run_calibration(const CalibConfig& cfg) {
+  auto log = [&](const std::string& s) {
+    if (cfg.log) cfg.log(s);
+  };
+  if (cfg.train.empty()) throw InputError("calibrate: no training reference (--train)");
+
+  // the model, once, for every trajectory
+  const Scenario scen = load_scenario(cfg.scenario, cfg.overrides);
+  const Model model = build_model(scen.spec);
+
+  CalibRun run;
+  run.provenance.scenario = scen.name;
+  run.provenance.scenario_source = scen.source;
+  run.provenance.overrides = cfg.overrides;
+  run.provenance.train = cfg.train;
+  run.provenance.test = cfg.test;
+  run.provenance.instrument = scen.spec.instrument.name;
+  run.provenance.n_nodes = model.n_nodes;
+  run.provenance.dt = scen.spec.dt;
+
+  // each reference: read, replay its trajectory in our engine, align
+  auto add = [&](const std::string& path, bool held_out) {
+    const std::vector<TraceRow> ref = read_trace_csv(path);
+    const Trajectory traj = trajectory_of(ref, path);
+    char msg[256];
+    std::snprintf(msg, sizeof msg, "%s: running %s on %s trajectory (%.2f s, %zu samples)",
+                  path.c_str(), scen.name.c_str(), held_out ? "held-out" : "training",
+                  traj.duration() - traj.t.front(), ref.size());
+    log(msg);
+    const std::vector<StepReport> ours = simulate(model, traj);
+    run.traces.push_back(align_trace(ref, ours, path, held_out));
+  };
+  for (const std::string& f : cfg.train) add(f, false);
+  for (const std::string& f : cfg.test) add(f, true);
+
+  run.result = calibrate(run.traces);
+  return run;
+}
+
+}  // namespace af::calib
