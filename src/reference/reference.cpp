@@ -1,0 +1,274 @@
+// The reference simulation: compiles the MJCF of mjcf.cpp with MuJoCo 2.2, drives the slide and
+// roll joints along the trajectory and measures contact and proximal forces every step.
+#include "angioforce/reference/reference.hpp"
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+
+#include "mjcf.hpp"
+
+namespace af {
+namespace {
+
+using reference_detail::GeomKind;
+
+// MuJoCo reports fatal errors through a process-wide hook that must not return; by default it
+// prints and calls exit(). We turn them into exceptions (x86-64 Linux unwinds through C frames)
+// and keep warnings silent: the library never prints, divergence is checked from mjData.
+void install_mujoco_hooks() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    mju_user_error = [](const char* msg) {
+      throw std::runtime_error(std::string("MuJoCo: ") + msg);
+    };
+    mju_user_warning = [](const char*) {};
+  });
+}
+
+struct ModelDeleter {
+  void operator()(mjModel* p) const noexcept { mj_deleteModel(p); }
+};
+struct DataDeleter {
+  void operator()(mjData* p) const noexcept { mj_deleteData(p); }
+};
+struct VfsDeleter {
+  void operator()(mjVFS* p) const noexcept {
+    mj_deleteVFS(p);
+    delete p;
+  }
+};
+
+double max_insertion_of(const Trajectory& traj) {
+  double mx = 0.0;
+  for (double q : traj.insertion) mx = std::max(mx, q);
+  return mx;
+}
+
+}  // namespace
+
+struct ReferenceSim::Impl {
+  reference_detail::ChainLayout layout;
+  std::string xml;
+  std::unique_ptr<mjModel, ModelDeleter> model;
+  std::unique_ptr<mjData, DataDeleter> data;
+  double max_deformation = 0.0;  // [m]
+  double mass_damping = 0.0;     // [1/s]
+  std::vector<GeomKind> geom_kind;
+  std::vector<int> wire_body;     // body id of capsule i
+  std::vector<int> body_segment;  // segment index of a body, -1 if not a capsule
+  std::vector<char> touched;      // per segment, scratch
+  int slide_qpos = 0, roll_qpos = 0, tip_site = 0;
+  Vec3 tip_force = Vec3::Zero();
+  int bad_qacc_seen = 0;
+};
+
+ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double max_insertion,
+                           double initial_insertion)
+    : impl_(std::make_unique<Impl>()) {
+  install_mujoco_hooks();
+  Impl& s = *impl_;
+  s.layout = reference_detail::calc_layout(m, opt, std::max(max_insertion, initial_insertion));
+  s.xml = reference_detail::make_mjcf(m, opt, s.layout);
+  s.max_deformation = m.spec.forces.collision.max_deformation;
+  s.mass_damping = m.spec.mass_damping;
+
+  // compile from memory through a virtual file system
+  std::unique_ptr<mjVFS, VfsDeleter> vfs(new mjVFS);
+  mj_defaultVFS(vfs.get());
+  const char* fname = "angioforce-reference.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), fname, static_cast<int>(s.xml.size())) != 0)
+    throw std::runtime_error("reference: MuJoCo virtual file system refused the model");
+  const int fi = mj_findFileVFS(vfs.get(), fname);
+  std::memcpy(vfs->filedata[fi], s.xml.data(), s.xml.size());
+  char err[1000] = "";
+  s.model.reset(mj_loadXML(fname, vfs.get(), err, sizeof err));
+  if (!s.model) throw std::runtime_error(std::string("reference: MuJoCo compile error: ") + err);
+  mjModel* mm = s.model.get();
+
+  // classify geoms and bodies; give every capsule the same body_invweight0 (the A of the
+  // solref mapping, see mjcf.cpp)
+  s.geom_kind.resize(static_cast<std::size_t>(mm->ngeom));
+  for (int g = 0; g < mm->ngeom; ++g)
+    s.geom_kind[static_cast<std::size_t>(g)] =
+        reference_detail::geom_kind_from_name(mj_id2name(mm, mjOBJ_GEOM, g));
+  s.body_segment.assign(static_cast<std::size_t>(mm->nbody), -1);
+  for (int i = 0; i < s.layout.n_segments; ++i) {
+    const std::string name = "seg" + std::to_string(i);
+    const int b = mj_name2id(mm, mjOBJ_BODY, name.c_str());
+    s.wire_body.push_back(b);
+    s.body_segment[static_cast<std::size_t>(b)] = i;
+    mm->body_invweight0[2 * b] = s.layout.inv_weight;
+  }
+  s.touched.assign(static_cast<std::size_t>(s.layout.n_segments), 0);
+  s.slide_qpos = mm->jnt_qposadr[mj_name2id(mm, mjOBJ_JOINT, "insert")];
+  s.roll_qpos = mm->jnt_qposadr[mj_name2id(mm, mjOBJ_JOINT, "roll")];
+  s.tip_site = mj_name2id(mm, mjOBJ_SITE, "tip");
+
+  s.data.reset(mj_makeData(mm));
+  if (!s.data) throw std::runtime_error("reference: MuJoCo could not allocate mjData");
+  s.data->qpos[s.slide_qpos] = initial_insertion;
+  mm->eq_data[0] = initial_insertion;
+  mj_forward(mm, s.data.get());
+}
+
+ReferenceSim::~ReferenceSim() = default;
+
+void ReferenceSim::set_tip_force(const Vec3& f_W) { impl_->tip_force = f_W; }
+
+double ReferenceSim::time() const noexcept { return impl_->data->time; }
+int ReferenceSim::n_segments() const noexcept { return impl_->layout.n_segments; }
+double ReferenceSim::segment_length() const noexcept { return impl_->layout.segment_length; }
+double ReferenceSim::chain_length() const noexcept { return impl_->layout.chain_length; }
+const std::string& ReferenceSim::mjcf() const noexcept { return impl_->xml; }
+
+std::vector<Vec3> ReferenceSim::capsule_centres() const {
+  std::vector<Vec3> out;
+  for (int b : impl_->wire_body) {
+    const mjtNum* p = impl_->data->xipos + 3 * b;
+    out.emplace_back(p[0], p[1], p[2]);
+  }
+  return out;
+}
+
+Vec3 ReferenceSim::tip_position() const {
+  const mjtNum* p = impl_->data->site_xpos + 3 * impl_->tip_site;
+  return {p[0], p[1], p[2]};
+}
+
+StepReport ReferenceSim::step(const DeviceInput& input) {
+  Impl& s = *impl_;
+  const mjModel* mm = s.model.get();
+  mjData* d = s.data.get();
+
+  // drive targets: polycoef[0] of the two joint equalities
+  s.model->eq_data[0] = input.insertion;
+  s.model->eq_data[mjNEQDATA] = input.rotation;
+
+  // mass damping -alpha m v at every capsule's centre of mass, and the test tip load (applied
+  // at the tip: force at the centre of mass plus its moment)
+  for (int i = 0; i < s.layout.n_segments; ++i) {
+    const int b = s.wire_body[static_cast<std::size_t>(i)];
+    mjtNum vel[6];
+    mj_objectVelocity(mm, d, mjOBJ_BODY, b, vel, 0);  // [rot; lin] at the body origin, world
+    const Vec3 w(vel[0], vel[1], vel[2]);
+    const Vec3 v0(vel[3], vel[4], vel[5]);
+    const Vec3 com(d->xipos[3 * b], d->xipos[3 * b + 1], d->xipos[3 * b + 2]);
+    const Vec3 org(d->xpos[3 * b], d->xpos[3 * b + 1], d->xpos[3 * b + 2]);
+    const Vec3 v_com = v0 + w.cross(com - org);
+    Vec3 f = -s.mass_damping * mm->body_mass[b] * v_com;
+    Vec3 tq = Vec3::Zero();
+    if (i == s.layout.n_segments - 1) {
+      f += s.tip_force;
+      tq = (tip_position() - com).cross(s.tip_force);
+    }
+    for (int k = 0; k < 3; ++k) {
+      d->xfrc_applied[6 * b + k] = f[k];
+      d->xfrc_applied[6 * b + 3 + k] = tq[k];
+    }
+  }
+
+  mj_step(mm, d);
+
+  // MuJoCo resets the state silently on a bad acceleration: that is a failed reference run
+  const int bad = d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
+                  d->warning[mjWARN_BADQVEL].number;
+  if (bad != s.bad_qacc_seen)
+    throw std::runtime_error("reference: MuJoCo diverged at t = " + std::to_string(d->time) +
+                             " s (non-finite acceleration); try more segments or a smaller dt");
+  if (d->warning[mjWARN_CONTACTFULL].number > 0 || d->warning[mjWARN_CNSTRFULL].number > 0)
+    throw std::runtime_error(
+        "reference: MuJoCo contact buffer full at t = " + std::to_string(d->time) + " s");
+
+  // contact forces on the wire against the wall (sheath contacts act but are not reported:
+  // they lie outside the body, as in our engine)
+  StepReport rep;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  rep.t = d->time;
+  rep.insertion = input.insertion;
+  rep.rotation = input.rotation;
+  rep.p_tip = tip_position();
+  rep.f_blood = nan;
+  rep.f_viscous = nan;
+  rep.f_fused = nan;
+  std::fill(s.touched.begin(), s.touched.end(), 0);
+  for (int ci = 0; ci < d->ncon; ++ci) {
+    const mjContact& con = d->contact[ci];
+    const GeomKind k1 = s.geom_kind[static_cast<std::size_t>(con.geom1)];
+    const GeomKind k2 = s.geom_kind[static_cast<std::size_t>(con.geom2)];
+    const GeomKind wall = k1 == GeomKind::kWire ? k2 : k1;
+    const int wire_geom = k1 == GeomKind::kWire ? con.geom1 : con.geom2;
+    if (wall != GeomKind::kSoftWall && wall != GeomKind::kStiffWall) continue;
+    mjtNum f[6];
+    mj_contactForce(mm, d, ci, f);  // contact frame: normal first
+    rep.f_collision += std::abs(f[0]);
+    if (con.dim >= 3) rep.f_friction += std::hypot(f[1], f[2]);
+    const double depth = -con.dist + (wall == GeomKind::kStiffWall ? s.max_deformation : 0.0);
+    rep.max_deformation = std::max(rep.max_deformation, depth);
+    const int seg = s.body_segment[static_cast<std::size_t>(mm->geom_bodyid[wire_geom])];
+    if (seg >= 0) s.touched[static_cast<std::size_t>(seg)] = 1;
+  }
+  rep.contacts = static_cast<int>(std::count(s.touched.begin(), s.touched.end(), 1));
+  if (rep.max_deformation > s.max_deformation) rep.events |= kEventExcessiveDeformation;
+  rep.f_sum = rep.f_collision + rep.f_friction;
+
+  // the drive equalities' forces: what the hand applies to keep the slide on its target;
+  // > 0 along +insertion when the rod resists
+  for (int e = 0; e < d->nefc; ++e) {
+    if (d->efc_type[e] != mjCNSTR_EQUALITY) continue;
+    if (d->efc_id[e] == 0) rep.f_proximal = d->efc_force[e];
+    if (d->efc_id[e] == 1) rep.torque_proximal = d->efc_force[e];
+  }
+  return rep;
+}
+
+std::string build_mjcf(const Model& m, const ReferenceOptions& opt, double max_insertion) {
+  const reference_detail::ChainLayout c = reference_detail::calc_layout(m, opt, max_insertion);
+  return reference_detail::make_mjcf(m, opt, c);
+}
+
+std::vector<StepReport> run_reference(const Model& m, const Trajectory& traj,
+                                      const ReferenceOptions& opt) {
+  validate(traj);
+  if (opt.record_every < 1) throw std::invalid_argument("reference: record_every must be >= 1");
+  const double dt = m.spec.dt;
+  ReferenceSim sim(m, opt, max_insertion_of(traj), 0.0);
+
+  // feed the chain to the trajectory's first sample quasi-statically and let it settle (not
+  // recorded), as simulate() does
+  const double t_first = traj.t.front();
+  const DeviceInput first = traj.at(t_first);
+  if (first.insertion > 0.0 || first.rotation != 0.0) {
+    if (!(opt.feed_speed > 0.0)) throw std::invalid_argument("reference: feed_speed must be > 0");
+    const double feed_time = std::max(0.1, first.insertion / opt.feed_speed);
+    const long n_feed = std::max(1L, std::lround(feed_time / dt));
+    for (long i = 1; i <= n_feed; ++i) {
+      const double a = static_cast<double>(i) / static_cast<double>(n_feed);
+      sim.step(DeviceInput{a * first.insertion, a * first.rotation});
+    }
+    const long n_settle = std::lround(0.2 / dt);
+    for (long i = 0; i < n_settle; ++i) sim.step(first);
+  }
+
+  const long n_steps = std::lround((traj.duration() - t_first) / dt);
+  std::vector<StepReport> out;
+  out.reserve(static_cast<std::size_t>(n_steps / opt.record_every + 1));
+  const long progress_every = std::max(1L, n_steps / 100);
+  for (long i = 1; i <= n_steps; ++i) {
+    const double t = t_first + static_cast<double>(i) * dt;
+    StepReport r = sim.step(traj.at(t));
+    r.t = t;
+    if (i % opt.record_every == 0) out.push_back(r);
+    if (opt.progress && i % progress_every == 0)
+      opt.progress(static_cast<double>(i) / static_cast<double>(n_steps));
+  }
+  if (opt.progress) opt.progress(1.0);
+  return out;
+}
+
+}  // namespace af
