@@ -222,6 +222,36 @@ TEST(AorticArch, PointCountIsModerate) {
   EXPECT_LT(n, 1500u);
 }
 
+TEST(AorticArch, ArchSplitIsTheDocumentedOne) {
+  // docs/anatomy.md: BCT 15 %, LCCA 7.5 %, LSA 7.5 %, descending aorta 70 % of the output
+  AorticArchParams ap;
+  ap.cardiac_output = 5.0 / 60000.0;  // 5 L/min
+  const Phantom ph = make_aortic_arch(ap);
+  std::map<std::string, double> q;
+  for (const Branch& b : ph.tree.branches) q[b.name] = b.flow_rate / ap.cardiac_output;
+  EXPECT_NEAR(q["brachiocephalic-trunk"], 0.15, 1e-12);
+  EXPECT_NEAR(q["left-common-carotid"], 0.075, 1e-12);
+  EXPECT_NEAR(q["left-subclavian"], 0.075, 1e-12);
+  EXPECT_NEAR(q["descending-thoracic-aorta"], 0.70, 1e-12);
+  EXPECT_NEAR(q["right-renal"] + q["left-renal"], 0.20, 1e-12);
+}
+
+TEST(AorticArch, WallThicknessIsUniformUnlessAnatomical) {
+  AorticArchParams ap;
+  ap.wall_thickness = 0.7e-3;
+  for (const Branch& b : make_aortic_arch(ap).tree.branches)
+    for (double w : b.wall_thickness) EXPECT_EQ(w, 0.7e-3) << b.name;
+  ap.anatomical_wall_thickness = true;
+  for (const Branch& b : make_aortic_arch(ap).tree.branches) {
+    // documented: 0.9 mm (carotid, visceral) to 2.0 mm (thoracic aorta)
+    EXPECT_GE(b.wall_thickness[0], 0.9e-3) << b.name;
+    EXPECT_LE(b.wall_thickness[0], 2.0e-3) << b.name;
+    if (b.name == "ascending-aorta") {
+      EXPECT_EQ(b.wall_thickness[0], 2.0e-3);
+    }
+  }
+}
+
 TEST(AorticArch, ScaleScalesLengthsAndRadii) {
   AorticArchParams ap;
   ap.scale = 0.5;
