@@ -124,8 +124,9 @@ class Obj {
     const json* v = find(key);
     int x = def;
     if (v) {
-      const double d = as_number(key, *v, range(lo, hi));
+      const double d = as_number(key, *v, any_value());
       if (d != std::floor(d)) fail(ctx_, key_path(key) + " = " + v->dump() + " must be an integer");
+      as_number(key, *v, range(lo, hi));
       x = static_cast<int>(d);
     }
     out_[key] = x;
@@ -448,6 +449,8 @@ VesselResult read_vessel(Obj& root) {
       p.scale = v.number("scale", p.scale, positive());
       p.cardiac_output = v.flow("cardiac_output", p.cardiac_output);
       p.wall_thickness = v.number("wall_thickness_m", p.wall_thickness, positive());
+      p.anatomical_wall_thickness =
+          v.boolean("anatomical_wall_thickness", p.anatomical_wall_thickness);
       ph = make_aortic_arch(p);
     } else if (type == "centerline") {
       ph.tree = read_centerline(v);
@@ -497,7 +500,7 @@ InstrumentParams read_instrument(Obj& root) {
   try {
     validate(p);
   } catch (const std::invalid_argument& e) {
-    fail(in.ctx(), std::string("instrument: ") + e.what());
+    fail(in.ctx(), e.what());
   }
   return p;
 }
@@ -580,7 +583,7 @@ FusionWeights read_fusion(Obj& root) {
       }
     }
   } catch (const std::invalid_argument& e) {
-    fail(fu.ctx(), std::string("fusion: ") + e.what());
+    fail(fu.ctx(), e.what());
   }
   fu.find("weights");
   fu.find("variances_n2");
@@ -642,7 +645,7 @@ std::optional<Trajectory> read_trajectory(Obj& root) {
   try {
     validate(traj);
   } catch (const std::invalid_argument& e) {
-    fail(tr.ctx(), std::string("trajectory: ") + e.what());
+    fail(tr.ctx(), e.what());
   }
   return traj;
 }

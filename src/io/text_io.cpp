@@ -134,9 +134,13 @@ std::optional<double> parse_double(std::string_view field) noexcept {
 }
 
 std::string format_double(double v) {
-  char buf[64];
+  // shortest round-trip text; plain notation when it is short ("100000", not "1e+05")
+  char buf[400];
   const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  return ec == std::errc() ? std::string(buf, ptr) : std::string("?");
+  const std::string shortest = ec == std::errc() ? std::string(buf, ptr) : std::string("?");
+  const auto [fptr, fec] = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed);
+  if (fec == std::errc() && fptr - buf <= 16) return std::string(buf, fptr);
+  return shortest;
 }
 
 std::string quoted(std::string_view s) { return nlohmann::json(std::string(s)).dump(); }

@@ -1,0 +1,3 @@
+af_test(io_test
+  SOURCES trace_test.cpp trajectory_csv_test.cpp weights_test.cpp scenario_test.cpp
+  DEPS af_io)

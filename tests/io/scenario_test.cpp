@@ -1,0 +1,342 @@
+#include "angioforce/io/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "angioforce/sim/simulate.hpp"
+#include "io_test_util.hpp"
+
+namespace af {
+namespace {
+
+using nlohmann::json;
+using test::error_of;
+using test::TempDir;
+using test::write_file;
+
+constexpr const char* kBuiltins[] = {"aortic-arch", "bend", "stenosis", "straight",
+                                     "straight-flow"};
+
+TEST(BuiltinScenarios, AreListedSortedWithDescriptions) {
+  const auto list = builtin_scenarios();
+  ASSERT_EQ(list.size(), std::size(kBuiltins));
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    EXPECT_EQ(list[i].first, kBuiltins[i]);
+    EXPECT_GT(list[i].second.size(), 20u) << list[i].first;
+    EXPECT_EQ(list[i].second.find('\n'), std::string::npos) << list[i].first;
+  }
+}
+
+TEST(BuiltinScenarios, AllLoadAndBuildAModel) {
+  for (const char* name : kBuiltins) {
+    SCOPED_TRACE(name);
+    const Scenario sc = load_scenario(name);
+    EXPECT_EQ(sc.name, name);
+    EXPECT_EQ(sc.source, "built-in");
+    ASSERT_TRUE(sc.spec.lumen);
+    ASSERT_TRUE(sc.trajectory.has_value());
+    EXPECT_GT(sc.trajectory->duration(), 0.0);
+    const Model m = build_model(sc.spec);
+    EXPECT_EQ(m.n_nodes, sc.spec.instrument.n_nodes);
+  }
+}
+
+TEST(BuiltinScenarios, MatchTheirDocumentedSetups) {
+  const Scenario bend = load_scenario("bend");
+  EXPECT_EQ(bend.spec.instrument.name, "paper-catheter");
+  EXPECT_DOUBLE_EQ(bend.spec.instrument.radius, 2.4e-3);
+  EXPECT_EQ(bend.spec.fusion.w[0], 0.856);
+  EXPECT_EQ(bend.spec.fusion.w[1], 0.144);
+
+  const Scenario arch = load_scenario("aortic-arch");
+  EXPECT_EQ(arch.spec.instrument.name, "guidewire-035");
+  EXPECT_GE(arch.spec.lumen->centerline().branches.size(), 4u);
+
+  // 1 L/min = 1e-3 / 60 m^3/s on the single branch of straight-flow
+  const Scenario flow = load_scenario("straight-flow");
+  ASSERT_EQ(flow.spec.lumen->centerline().branches.size(), 1u);
+  EXPECT_NEAR(flow.spec.lumen->centerline().branches[0].flow_rate, 1.0e-3 / 60.0, 1e-18);
+
+  // straight: the instrument enters on the tube's axis
+  const Scenario straight = load_scenario("straight");
+  const LumenSample s = straight.spec.lumen->query(straight.spec.access.point +
+                                                   0.05 * straight.spec.access.direction);
+  EXPECT_NEAR(s.clearance, s.radius, 1e-12);
+}
+
+TEST(Scenario, MissingKeysTakeTheStructDefaults) {
+  TempDir dir;
+  const std::string path = write_file(dir.file("min.json"), R"({"vessel": {"type": "straight"}})");
+  const Scenario sc = load_scenario(path);
+  const ForceParams f;
+  const ModelSpec spec;
+  const InstrumentParams in;
+  EXPECT_EQ(sc.name, "min");
+  EXPECT_EQ(sc.spec.forces.collision.wall_modulus, f.collision.wall_modulus);
+  EXPECT_EQ(sc.spec.forces.collision.max_deformation, f.collision.max_deformation);
+  EXPECT_EQ(sc.spec.forces.friction.mu, f.friction.mu);
+  EXPECT_EQ(sc.spec.forces.blood.viscosity, f.blood.viscosity);
+  EXPECT_EQ(sc.spec.forces.viscous.stokes_k, f.viscous.stokes_k);
+  EXPECT_EQ(sc.spec.dt, spec.dt);
+  EXPECT_EQ(sc.spec.mass_damping, spec.mass_damping);
+  EXPECT_EQ(sc.spec.instrument.radius, in.radius);
+  EXPECT_EQ(sc.spec.fusion.w, FusionWeights{}.w);
+  EXPECT_FALSE(sc.trajectory.has_value());
+  // the resolved JSON spells the defaults out
+  EXPECT_EQ(sc.json["forces"]["friction"]["mu"], 0.1);
+  EXPECT_EQ(sc.json["sim"]["dt_s"], 1e-3);
+  EXPECT_EQ(sc.json["vessel"]["radius_m"], 4e-3);
+}
+
+TEST(Scenario, ResolvedJsonLoadsToTheSameSpec) {
+  TempDir dir;
+  const Scenario a = load_scenario("bend", {"forces.friction.mu=0.25", "instrument.n_nodes=50"});
+  const std::string path = write_file(dir.file("resolved.json"), a.json.dump(2));
+  const Scenario b = load_scenario(path);
+  EXPECT_EQ(b.spec.forces.friction.mu, 0.25);
+  EXPECT_EQ(b.spec.instrument.n_nodes, 50);
+  EXPECT_EQ(b.spec.instrument.radius, a.spec.instrument.radius);
+  EXPECT_EQ(b.trajectory->insertion, a.trajectory->insertion);
+  EXPECT_EQ(b.json, a.json);
+}
+
+TEST(Scenario, SetOverridesReachTheModelSpec) {
+  const Scenario sc = load_scenario(
+      "bend", {"forces.friction.mu=0.25", "sim.dt_s=5e-4", "instrument.preset=paper-guidewire",
+               "instrument.n_nodes=64", "forces.collision.wall_modulus_pa=7500",
+               "fusion={\"variances_n2\": {\"collision\": 0.144, \"friction\": 0.856}}",
+               "vessel.flow_rate_l_per_min=2", "sim.apply_flow_forces=false",
+               "trajectory={\"points\": [[0, 0, 0], [1, 0.01, 0.5]]}"});
+  EXPECT_EQ(sc.spec.forces.friction.mu, 0.25);
+  EXPECT_EQ(sc.spec.dt, 5e-4);
+  EXPECT_EQ(sc.spec.instrument.name, "paper-guidewire");
+  EXPECT_DOUBLE_EQ(sc.spec.instrument.radius, 1e-3);
+  EXPECT_EQ(sc.spec.instrument.n_nodes, 64);
+  EXPECT_EQ(sc.spec.forces.collision.wall_modulus, 7500.0);
+  EXPECT_FALSE(sc.spec.apply_flow_forces);
+  // variances in the ratio 0.144 : 0.856 give weights 0.856 : 0.144 (eq. 16)
+  EXPECT_NEAR(sc.spec.fusion.w[0], 0.856, 1e-12);
+  EXPECT_NEAR(sc.spec.fusion.w[1], 0.144, 1e-12);
+  EXPECT_NEAR(sc.spec.lumen->centerline().branches[0].flow_rate, 2.0e-3 / 60.0, 1e-18);
+  ASSERT_TRUE(sc.trajectory);
+  EXPECT_EQ(sc.trajectory->t, (std::vector<double>{0.0, 1.0}));
+  EXPECT_EQ(sc.trajectory->rotation.back(), 0.5);
+}
+
+TEST(Scenario, OutOfRangeValuesNameKeyValueAndRule) {
+  auto err = [](std::vector<std::string> o) { return error_of([&] { load_scenario("bend", o); }); };
+  EXPECT_EQ(err({"instrument.radius_m=-0.001"}),
+            "bend.json: instrument.radius_m = -0.001 must be > 0");
+  EXPECT_EQ(err({"forces.friction.mu=-1"}), "bend.json: forces.friction.mu = -1 must be >= 0");
+  EXPECT_EQ(err({"instrument.poisson_ratio=0.5"}),
+            "bend.json: instrument.poisson_ratio = 0.5 must be in (-1, 0.5)");
+  EXPECT_EQ(err({"instrument.n_nodes=2.5"}),
+            "bend.json: instrument.n_nodes = 2.5 must be an integer");
+  EXPECT_EQ(err({"instrument.n_nodes=2"}),
+            "bend.json: instrument.n_nodes = 2 must be in [3, 100000]");
+  EXPECT_EQ(err({"vessel.radius_m=0.05"}),
+            "bend.json: vessel.radius_m = 0.05 must be in (0, 0.03)");
+  EXPECT_EQ(err({"sim.dt_s=0"}), "bend.json: sim.dt_s = 0 must be in (0, 0.1]");
+  EXPECT_EQ(
+      err({"instrument.preset=wire"}).rfind("bend.json: instrument.preset = \"wire\": unknown", 0),
+      0u);
+  EXPECT_EQ(err({"sim.apply_flow_forces=1"}),
+            "bend.json: sim.apply_flow_forces = 1 must be true or false");
+  EXPECT_EQ(err({"fusion.weights.collision=0.5"}),
+            "bend.json: fusion: used weights sum to 0.644, must sum to 1 (eq. 13) within 1e-9");
+}
+
+TEST(Scenario, NonFiniteValuesAreErrors) {
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"forces.friction.mu=NaN"}); }),
+            "bend.json: forces.friction.mu = \"NaN\" is not a finite number");
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"sim.dt_s=-inf"}); }),
+            "bend.json: sim.dt_s = \"-inf\" is not a finite number");
+  TempDir dir;
+  const std::string path =
+      write_file(dir.file("huge.json"),
+                 "{\n  \"vessel\": {\"type\": \"straight\",\n    \"radius_m\": 1e999}\n}\n");
+  EXPECT_EQ(error_of([&] { load_scenario(path); }),
+            path + ":3:17: number 1e999 is out of range (not a finite double)");
+}
+
+TEST(Scenario, UnknownKeysNameTheDottedPath) {
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"forces.friction.muu=0.3"}); }),
+            "bend.json: unknown key forces.friction.muu (from --set forces.friction.muu=0.3); "
+            "known keys here: mu, stick_velocity_m_s");
+  EXPECT_EQ(error_of([] {
+              load_scenario("bend", {"vesel.radius_m=1"});
+            }).rfind("bend.json: unknown key vesel (from --set vesel.radius_m=1); known keys", 0),
+            0u);
+  TempDir dir;
+  const std::string path =
+      write_file(dir.file("typo.json"), R"({"vessel": {"type": "straight", "radius_mm": 4}})");
+  EXPECT_EQ(error_of([&] { load_scenario(path); }),
+            path +
+                ": unknown key vessel.radius_mm; known keys here: access, flow_rate_l_per_min, "
+                "flow_rate_m3_s, length_m, radius_m, type, wall_thickness_m");
+}
+
+TEST(Scenario, MalformedJsonNamesLineAndColumn) {
+  TempDir dir;
+  const std::string path = write_file(dir.file("bad.json"),
+                                      "{\n  \"vessel\": {\"type\": \"straight\"},\n"
+                                      "  \"sim\": {\"dt_s\": 0.001,}\n}\n");
+  EXPECT_EQ(error_of([&] { load_scenario(path); }),
+            path +
+                ":3:25: syntax error while parsing object key - unexpected '}'; expected "
+                "string literal");
+}
+
+TEST(Scenario, MissingFileAndUnknownBuiltinAreClear) {
+  EXPECT_EQ(error_of([] { load_scenario("/nonexistent/s.json"); }),
+            "/nonexistent/s.json: cannot open: No such file or directory");
+  EXPECT_EQ(error_of([] { load_scenario("bendd"); }),
+            "unknown scenario 'bendd' (built-in: aortic-arch, bend, stenosis, straight, "
+            "straight-flow; a scenario file needs a '/' in its path or the .json suffix)");
+}
+
+TEST(Scenario, BadOverridesAreClear) {
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"forces.friction.mu"}); }),
+            "--set forces.friction.mu: expected key.path=value");
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"forces..mu=1"}); }),
+            "--set forces..mu=1: empty key in the path forces..mu");
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"vessel.radius_m.x=1"}); }),
+            "bend.json: --set vessel.radius_m.x=1: vessel.radius_m = 0.004 is not an object");
+}
+
+TEST(Scenario, RelativePathsResolveAgainstTheScenarioDirectory) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "sub");
+  write_file(dir.file("sub/push.csv"), "t,insertion,rotation\n0,0,0\n2,0.01,0.2\n");
+  write_file(dir.file("sub/w.json"), R"({"weights": {"collision": 0.75, "friction": 0.25}})");
+  const std::string path = write_file(dir.file("sub/s.json"), R"({
+    "vessel": {"type": "straight"},
+    "fusion": {"weights_file": "w.json"},
+    "trajectory": {"file": "push.csv"}})");
+  const Scenario sc = load_scenario(path);
+  ASSERT_TRUE(sc.trajectory);
+  EXPECT_EQ(sc.trajectory->t.back(), 2.0);
+  EXPECT_EQ(sc.trajectory->rotation.back(), 0.2);
+  EXPECT_EQ(sc.spec.fusion.w[0], 0.75);
+  EXPECT_EQ(sc.spec.fusion.source, (dir.path() / "sub" / "w.json").string());
+}
+
+TEST(Scenario, TrajectoryPointsMustIncreaseInTime) {
+  EXPECT_EQ(error_of([] {
+              load_scenario("bend",
+                            {"trajectory={\"points\": [[0,0,0],[0.6,0.01,0],[0.5,0.02,0]]}"});
+            }),
+            "bend.json: trajectory.points[2]: t = 0.5 s is not after the previous 0.6 s");
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"trajectory.file=x.csv"}); }),
+            "bend.json: trajectory: give one of {speed_m_s, duration_s[, start_insertion_m]}, "
+            "{file}, {points}");
+}
+
+TEST(Scenario, ExplicitCenterlineBuildsABranchedTree) {
+  TempDir dir;
+  const std::string path = write_file(dir.file("y.json"), R"({
+    "name": "y-branch",
+    "vessel": {"type": "centerline", "branches": [
+      {"name": "trunk", "points_m": [[0,0,0],[0.05,0,0],[0.1,0,0]], "radius_m": [0.005, 0.005, 0.004],
+       "flow_rate_l_per_min": 1.0},
+      {"name": "side", "points_m": [[0.05,0.004,0],[0.08,0.03,0]], "radius_m": 0.002,
+       "wall_thickness_m": 0.0003, "parent": "trunk", "flow_direction": 1}
+    ]},
+    "instrument": {"preset": "guidewire-035", "n_nodes": 20, "length_m": 0.1}})");
+  const Scenario sc = load_scenario(path);
+  const auto& tree = sc.spec.lumen->centerline();
+  ASSERT_EQ(tree.branches.size(), 2u);
+  EXPECT_EQ(tree.branches[1].parent_index, 0);
+  // the side branch leaves the trunk where its first point is nearest: arc length 0.05 m
+  EXPECT_NEAR(tree.branches[1].parent_arc_length, 0.05, 1e-15);
+  EXPECT_EQ(tree.branches[1].radius, (std::vector<double>{0.002, 0.002}));
+  EXPECT_EQ(tree.branches[0].radius[2], 0.004);
+  EXPECT_NEAR(tree.branches[0].flow_rate, 1.0e-3 / 60.0, 1e-18);
+  // access defaults to the root's first point, along its first segment
+  EXPECT_EQ(sc.spec.access.point, Vec3::Zero());
+  EXPECT_EQ(sc.spec.access.direction, Vec3::UnitX());
+
+  const std::string bad = write_file(dir.file("bad.json"), R"({
+    "vessel": {"type": "centerline", "branches": [
+      {"points_m": [[0,0,0],[0.05,0,0]], "radius_m": [0.005, -0.005]}]}})");
+  EXPECT_EQ(error_of([&] { load_scenario(bad); }),
+            bad + ": vessel.branches[0].radius_m[1] = -0.005 must be > 0");
+}
+
+TEST(Scenario, FlowIsGivenInOneUnitOnly) {
+  EXPECT_EQ(
+      error_of([] { load_scenario("straight-flow", {"vessel.flow_rate_m3_s=1e-5"}); }),
+      "straight-flow.json: give vessel.flow_rate_m3_s or vessel.flow_rate_l_per_min, not both");
+}
+
+// every key that a scenario can hold is declared in docs/scenario.schema.json: walk each
+// resolved built-in (every key spelled out) against the schema's properties
+void collect_properties(const json& schema, const json& node, std::vector<const json*>& out) {
+  if (node.contains("$ref")) {
+    const std::string ref = node["$ref"];  // "#/$defs/name"
+    collect_properties(schema, schema.at(json::json_pointer(ref.substr(1))), out);
+  }
+  if (node.contains("properties")) out.push_back(&node["properties"]);
+  for (const char* k : {"allOf", "oneOf", "anyOf"}) {
+    if (node.contains(k)) {
+      for (const auto& sub : node[k]) collect_properties(schema, sub, out);
+    }
+  }
+  for (const char* k : {"then", "else"}) {
+    if (node.contains(k)) collect_properties(schema, node[k], out);
+  }
+}
+
+void expect_declared(const json& schema, const json& node, const json& value,
+                     const std::string& path) {
+  if (value.is_array()) {
+    if (node.contains("items") && node["items"].is_object()) {
+      for (const auto& v : value) expect_declared(schema, node["items"], v, path + "[]");
+    }
+    return;
+  }
+  if (!value.is_object()) return;
+  std::vector<const json*> props;
+  collect_properties(schema, node, props);
+  for (const auto& [key, v] : value.items()) {
+    bool found = false;
+    for (const json* p : props) {
+      if (p->contains(key)) {
+        found = true;
+        expect_declared(schema, (*p)[key], v, path + "." + key);
+      }
+    }
+    EXPECT_TRUE(found) << "key " << path << "." << key << " is not in docs/scenario.schema.json";
+  }
+}
+
+TEST(ScenarioSchema, DeclaresEveryKeyTheLoaderWrites) {
+  const std::string text = test::read_file(AF_SOURCE_DIR "/docs/scenario.schema.json");
+  ASSERT_FALSE(text.empty());
+  const json schema = json::parse(text);
+  EXPECT_EQ(schema["$schema"], "https://json-schema.org/draft/2020-12/schema");
+  for (const char* name : kBuiltins) {
+    SCOPED_TRACE(name);
+    expect_declared(schema, schema, load_scenario(name).json, "");
+  }
+  expect_declared(schema, schema,
+                  load_scenario("bend", {"fusion={\"variances_n2\": {\"collision\": 1}}",
+                                         "vessel.access={\"point_m\": [0,0,0]}"})
+                      .json,
+                  "");
+}
+
+TEST(ScenarioFiles, ShippedFilesStartWithTheSchemaAndLoad) {
+  for (const char* name : kBuiltins) {
+    SCOPED_TRACE(name);
+    const std::string path = std::string(AF_SOURCE_DIR "/scenarios/") + name + ".json";
+    const Scenario sc = load_scenario(path);
+    EXPECT_EQ(sc.name, name);
+    EXPECT_EQ(sc.json, load_scenario(name).json);
+  }
+}
+
+}  // namespace
+}  // namespace af

@@ -1,0 +1,69 @@
+#include <gtest/gtest.h>
+
+#include "angioforce/io/scenario.hpp"
+#include "io_test_util.hpp"
+
+namespace af {
+namespace {
+
+using test::error_of;
+using test::TempDir;
+using test::write_file;
+
+TEST(TrajectoryCsv, ReadsSamplesSkippingCommentsAndBlankLines) {
+  TempDir dir;
+  const std::string path = write_file(dir.file("t.csv"),
+                                      "# push then twist\n"
+                                      "t,insertion,rotation\n"
+                                      "0,0,0\n"
+                                      "\n"
+                                      "0.5, 0.0025 ,+0.1\r\n"
+                                      "1.25,0.004,-3.14159\n");
+  const Trajectory tr = load_trajectory_csv(path);
+  ASSERT_EQ(tr.t.size(), 3u);
+  EXPECT_EQ(tr.t[2], 1.25);
+  EXPECT_EQ(tr.insertion[1], 0.0025);
+  EXPECT_EQ(tr.rotation[1], 0.1);
+  EXPECT_EQ(tr.rotation[2], -3.14159);
+}
+
+struct BadTrajectory {
+  const char* text;
+  const char* message;  // expected after "<path>"
+};
+
+class TrajectoryCsvBad : public ::testing::TestWithParam<BadTrajectory> {};
+
+TEST_P(TrajectoryCsvBad, NamesFileAndLine) {
+  TempDir dir;
+  const std::string path = write_file(dir.file("t.csv"), GetParam().text);
+  EXPECT_EQ(error_of([&] { load_trajectory_csv(path); }), path + GetParam().message);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, TrajectoryCsvBad,
+    ::testing::Values(
+        BadTrajectory{"", ": empty file, expected the header t,insertion,rotation"},
+        BadTrajectory{"t,insertion,rotation\n", ": no samples after the header"},
+        BadTrajectory{
+            "time,insertion,rotation\n0,0,0\n",
+            ":1: expected the header t,insertion,rotation, got \"time,insertion,rotation\""},
+        BadTrajectory{"t,insertion,rotation\n0,0,0\n0.1,x,0\n",
+                      ":3: column 2 (insertion): \"x\" is not a number"},
+        BadTrajectory{"t,insertion,rotation\n0,0,inf\n",
+                      ":2: column 3 (rotation): \"inf\" is not finite"},
+        BadTrajectory{"t,insertion,rotation\n0,0\n",
+                      ":2: expected 3 fields (t,insertion,rotation), got 2"},
+        BadTrajectory{"t,insertion,rotation\n-1,0,0\n", ":2: t = -1 s must be >= 0"},
+        BadTrajectory{"t,insertion,rotation\n0,0,0\n0.2,0,0\n0.3,0,0\n0.4,0,0\n0.6,0,0\n0.5,0,0\n",
+                      ":7: t = 0.5 s is not after the previous 0.6 s"},
+        BadTrajectory{"t,insertion,rotation\n0,0,0\n0,0.1,0\n",
+                      ":3: t = 0 s is not after the previous 0 s"}));
+
+TEST(TrajectoryCsv, MissingFileIsAClearError) {
+  EXPECT_EQ(error_of([] { load_trajectory_csv("/nonexistent/t.csv"); }),
+            "/nonexistent/t.csv: cannot open: No such file or directory");
+}
+
+}  // namespace
+}  // namespace af
