@@ -1,10 +1,14 @@
 #pragma once
-/// Entry point from the scenario loader into CT anatomy (issue 3).
+/// Entry point from the scenario loader into CT anatomy (issue 3). The keys of a vessel object
+/// of type "mesh" are documented in docs/ct-anatomy.md.
 
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
+#include "angioforce/mesh/mesh_lumen.hpp"
 #include "angioforce/vessel/lumen.hpp"
 
 namespace af {
@@ -15,8 +19,28 @@ struct MeshVessel {
 };
 
 /// Builds a mesh-backed lumen from a scenario's "vessel" object of type "mesh" (surface file,
-/// optional centerline, units, access, flows; docs/scenario.md). Relative paths resolve against
+/// optional centerline, units, access, flows; docs/ct-anatomy.md). Relative paths resolve against
 /// `base_dir`. Throws af::InputError naming the file and the problem.
 MeshVessel load_mesh_vessel(const nlohmann::json& vessel, const std::filesystem::path& base_dir);
+
+/// What loading found, for `angioforce inspect` and tests.
+struct MeshVesselInfo {
+  std::filesystem::path surface_file;
+  std::filesystem::path centerline_file;  ///< empty when computed from the surface
+  std::string units;                      ///< "mm" or "m", as declared
+  SurfaceReport report;                   ///< counts, bounding box [m], warnings
+  std::vector<OpenEnd> open_ends;         ///< [m]
+  int access_end = 0;                     ///< open end the instrument enters
+  int inlet_end = 0;                      ///< open end where the inlet flow enters
+  double sdf_resolution = 0.0;            ///< [m]
+  SurfaceField::Stats sdf;
+  double centerline_index_bytes = 0.0;
+  double load_seconds = 0.0;  ///< [s] reading, clean-up, field, centerline, index
+  std::shared_ptr<const MeshLumen> mesh_lumen;
+};
+
+/// As above, and fills `info`.
+MeshVessel load_mesh_vessel(const nlohmann::json& vessel, const std::filesystem::path& base_dir,
+                            MeshVesselInfo& info);
 
 }  // namespace af

@@ -1,0 +1,306 @@
+// Sparse two-level signed distance field of the capped surface: bricks of 8^3 cells (9^3 nodes,
+// float) where the wall is near, a coarse grid (one node per brick corner) everywhere else.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "angioforce/mesh/mesh_lumen.hpp"
+#include "distance.hpp"
+
+namespace af {
+
+namespace {
+constexpr int kB = 8;       // cells per brick edge
+constexpr int kN = kB + 1;  // nodes per brick edge
+constexpr int kBrickNodes = kN * kN * kN;
+}  // namespace
+
+struct SurfaceField::Impl {
+  mesh_detail::SignedDistance sd;
+  Vec3 origin = Vec3::Zero();
+  double h = 0.0;
+  double inv_h = 0.0;
+  int nb[3] = {0, 0, 0};
+  std::vector<float> coarse;        // (nb+1)^3, spacing 8h
+  std::vector<std::int32_t> index;  // nb^3, -1 = coarse only
+  std::vector<float> bricks;        // n_active * 9^3
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Zero();
+  // open-end tube extensions
+  struct End {
+    Vec3 c, n;
+    double r, depth, length;
+  };
+  std::vector<End> ends;
+
+  explicit Impl(const TriangleMesh& capped) : sd(capped) {}
+
+  std::size_t cidx(int i, int j, int k) const {
+    return (std::size_t(k) * (nb[1] + 1) + j) * (nb[0] + 1) + i;
+  }
+
+  double grid(const Vec3& p, Vec3& g) const noexcept {
+    const double ux = (p.x() - origin.x()) * inv_h;
+    const double uy = (p.y() - origin.y()) * inv_h;
+    const double uz = (p.z() - origin.z()) * inv_h;
+    const double mx = kB * nb[0], my = kB * nb[1], mz = kB * nb[2];
+    const double cx = std::clamp(ux, 0.0, mx), cy = std::clamp(uy, 0.0, my),
+                 cz = std::clamp(uz, 0.0, mz);
+    const int bx = std::min(static_cast<int>(cx) / kB, nb[0] - 1);
+    const int by = std::min(static_cast<int>(cy) / kB, nb[1] - 1);
+    const int bz = std::min(static_cast<int>(cz) / kB, nb[2] - 1);
+    const std::int32_t id = index[(std::size_t(bz) * nb[1] + by) * nb[0] + bx];
+    double v;
+    double gx, gy, gz;
+    auto trilinear = [&](auto at, double fx, double fy, double fz, double inv_sp) {
+      const double c000 = at(0, 0, 0), c100 = at(1, 0, 0), c010 = at(0, 1, 0), c110 = at(1, 1, 0);
+      const double c001 = at(0, 0, 1), c101 = at(1, 0, 1), c011 = at(0, 1, 1), c111 = at(1, 1, 1);
+      const double c00 = c000 + (c100 - c000) * fx, c10 = c010 + (c110 - c010) * fx;
+      const double c01 = c001 + (c101 - c001) * fx, c11 = c011 + (c111 - c011) * fx;
+      const double c0 = c00 + (c10 - c00) * fy, c1 = c01 + (c11 - c01) * fy;
+      v = c0 + (c1 - c0) * fz;
+      const double dx0 = (c100 - c000) + ((c110 - c010) - (c100 - c000)) * fy;
+      const double dx1 = (c101 - c001) + ((c111 - c011) - (c101 - c001)) * fy;
+      gx = (dx0 + (dx1 - dx0) * fz) * inv_sp;
+      const double dy0 = (c10 - c00), dy1 = (c11 - c01);
+      gy = (dy0 + (dy1 - dy0) * fz) * inv_sp;
+      gz = (c1 - c0) * inv_sp;
+    };
+    if (id >= 0) {
+      const float* b = bricks.data() + std::size_t(id) * kBrickNodes;
+      const double lx = cx - kB * bx, ly = cy - kB * by, lz = cz - kB * bz;
+      const int ix = std::min(static_cast<int>(lx), kB - 1);
+      const int iy = std::min(static_cast<int>(ly), kB - 1);
+      const int iz = std::min(static_cast<int>(lz), kB - 1);
+      const float* base = b + (iz * kN + iy) * kN + ix;
+      trilinear([&](int dx, int dy, int dz) { return double(base[(dz * kN + dy) * kN + dx]); },
+                lx - ix, ly - iy, lz - iz, inv_h);
+    } else {
+      const double lx = cx / kB, ly = cy / kB, lz = cz / kB;
+      const int ix = std::min(static_cast<int>(lx), nb[0] - 1);
+      const int iy = std::min(static_cast<int>(ly), nb[1] - 1);
+      const int iz = std::min(static_cast<int>(lz), nb[2] - 1);
+      trilinear(
+          [&](int dx, int dy, int dz) { return double(coarse[cidx(ix + dx, iy + dy, iz + dz)]); },
+          lx - ix, ly - iy, lz - iz, inv_h / kB);
+    }
+    g = Vec3(gx, gy, gz);
+    // outside the grid: distance to the grid box added, gradient towards the box
+    const Vec3 out((ux - cx) * h, (uy - cy) * h, (uz - cz) * h);
+    const double extra = out.norm();
+    if (extra > 0) {
+      v -= extra;
+      g = -out / extra;
+    }
+    return v;
+  }
+};
+
+SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt)
+    : ends_(surface.open_ends), h_(opt.resolution), band_(opt.band) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!(opt.resolution > 0) || !std::isfinite(opt.resolution)) {
+    throw MeshError("sdf resolution must be > 0");
+  }
+  if (!(opt.band > 0)) throw MeshError("sdf band must be > 0");
+  impl_ = std::make_unique<Impl>(surface.capped);
+  Impl& m = *impl_;
+  m.h = opt.resolution;
+  m.inv_h = 1.0 / m.h;
+  m.lo = surface.report.lo;
+  m.hi = surface.report.hi;
+  Vec3 clo = surface.capped.vertices[0], chi = clo;
+  for (const Vec3& v : surface.capped.vertices) {
+    clo = clo.cwiseMin(v);
+    chi = chi.cwiseMax(v);
+  }
+  const double brick = kB * m.h;
+  const double margin = opt.band + brick;
+  m.origin = clo - Vec3::Constant(margin);
+  std::size_t total = 1;
+  for (int k = 0; k < 3; ++k) {
+    const double ext = chi[k] - clo[k] + 2 * margin;
+    const double nbk = std::ceil(ext / brick);
+    if (!(nbk < 1e6)) throw MeshError("sdf resolution too fine for the surface's size");
+    m.nb[k] = std::max(1, static_cast<int>(nbk));
+    total *= static_cast<std::size_t>(m.nb[k]);
+    stats_.bricks[k] = m.nb[k];
+  }
+  if (total > (std::size_t(1) << 31)) throw MeshError("sdf resolution too fine: too many bricks");
+
+  const int n_threads = std::max(1, opt.threads);
+  auto parallel = [&](std::size_t n, auto&& fn) {
+    if (n_threads <= 1 || n < 64) {
+      fn(std::size_t(0), n);
+      return;
+    }
+    std::vector<std::thread> pool;
+    const std::size_t chunk = (n + n_threads - 1) / n_threads;
+    for (int t = 0; t < n_threads; ++t) {
+      const std::size_t a = t * chunk, b = std::min(n, a + chunk);
+      if (a < b) pool.emplace_back([&fn, a, b] { fn(a, b); });
+    }
+    for (auto& th : pool) th.join();
+  };
+
+  // coarse grid: exact signed distance at every brick corner
+  const int cx = m.nb[0] + 1, cy = m.nb[1] + 1, cz = m.nb[2] + 1;
+  m.coarse.assign(std::size_t(cx) * cy * cz, 0.0f);
+  parallel(std::size_t(cy) * cz, [&](std::size_t a, std::size_t b) {
+    int hint = -1;
+    for (std::size_t row = a; row < b; ++row) {
+      const int j = static_cast<int>(row % cy), k = static_cast<int>(row / cy);
+      for (int i = 0; i < cx; ++i) {
+        const Vec3 p = m.origin + brick * Vec3(i, j, k);
+        const auto r = m.sd.query(p, hint);
+        hint = r.triangle;
+        m.coarse[m.cidx(i, j, k)] = static_cast<float>(r.distance);
+      }
+    }
+  });
+
+  // a brick is fine-sampled when the wall may come within `band` of it
+  const double half_diag = 0.5 * std::sqrt(3.0) * brick;
+  m.index.assign(total, -1);
+  std::vector<std::size_t> active;
+  for (int k = 0; k < m.nb[2]; ++k) {
+    for (int j = 0; j < m.nb[1]; ++j) {
+      for (int i = 0; i < m.nb[0]; ++i) {
+        double min_abs = 1e300;
+        bool pos = false, neg = false;
+        for (int c = 0; c < 8; ++c) {
+          const double d = m.coarse[m.cidx(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2))];
+          min_abs = std::min(min_abs, std::abs(d));
+          (d >= 0 ? pos : neg) = true;
+        }
+        if ((pos && neg) || min_abs <= opt.band + half_diag) {
+          const std::size_t bi = (std::size_t(k) * m.nb[1] + j) * m.nb[0] + i;
+          m.index[bi] = static_cast<std::int32_t>(active.size());
+          active.push_back(bi);
+        }
+      }
+    }
+  }
+  stats_.n_bricks_active = active.size();
+  m.bricks.assign(active.size() * kBrickNodes, 0.0f);
+
+  // fine bricks: exact signed distance at every node; a face shared with an earlier brick of the
+  // same thread is copied from it
+  parallel(active.size(), [&](std::size_t a, std::size_t b) {
+    int hint = -1;
+    for (std::size_t n = a; n < b; ++n) {
+      const std::size_t bi = active[n];
+      const int i = static_cast<int>(bi % m.nb[0]);
+      const int j = static_cast<int>((bi / m.nb[0]) % m.nb[1]);
+      const int k = static_cast<int>(bi / (std::size_t(m.nb[0]) * m.nb[1]));
+      float* dst = m.bricks.data() + n * kBrickNodes;
+      auto neighbour = [&](int di, int dj, int dk) -> const float* {
+        const int ii = i - di, jj = j - dj, kk = k - dk;
+        if (ii < 0 || jj < 0 || kk < 0) return nullptr;
+        const std::int32_t id = m.index[(std::size_t(kk) * m.nb[1] + jj) * m.nb[0] + ii];
+        if (id < 0 || std::size_t(id) < a || std::size_t(id) >= n) return nullptr;
+        return m.bricks.data() + std::size_t(id) * kBrickNodes;
+      };
+      const float* nx = neighbour(1, 0, 0);
+      const float* ny = neighbour(0, 1, 0);
+      const float* nz = neighbour(0, 0, 1);
+      const Vec3 base = m.origin + brick * Vec3(i, j, k);
+      for (int z = 0; z < kN; ++z) {
+        for (int y = 0; y < kN; ++y) {
+          for (int x = 0; x < kN; ++x) {
+            const int l = (z * kN + y) * kN + x;
+            if (x == 0 && nx) {
+              dst[l] = nx[(z * kN + y) * kN + kB];
+            } else if (y == 0 && ny) {
+              dst[l] = ny[(z * kN + kB) * kN + x];
+            } else if (z == 0 && nz) {
+              dst[l] = nz[(kB * kN + y) * kN + x];
+            } else {
+              const auto r = m.sd.query(base + m.h * Vec3(x, y, z), hint);
+              hint = r.triangle;
+              dst[l] = static_cast<float>(r.distance);
+            }
+          }
+        }
+      }
+    }
+  });
+
+  // open ends: tube extensions, radius = the end's mean radius
+  if (opt.end_extension > 0) {
+    for (const OpenEnd& e : ends_) {
+      m.ends.push_back({e.center, e.normal, e.radius, opt.end_depth * e.radius, opt.end_extension});
+    }
+  }
+  stats_.bytes_grid = m.coarse.capacity() * sizeof(float) +
+                      m.index.capacity() * sizeof(std::int32_t) +
+                      m.bricks.capacity() * sizeof(float);
+  stats_.bytes_bvh = m.sd.memory_bytes();
+  stats_.build_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+SurfaceField::~SurfaceField() = default;
+
+double SurfaceField::sample_surface(const Vec3& p, Vec3& gradient) const noexcept {
+  if (!all_finite(p)) {
+    gradient.setZero();
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return impl_->grid(p, gradient);
+}
+
+namespace {
+// union with the open ends' tube extensions (largest clearance wins)
+template <class Ends>
+double with_ends(const Ends& ends, const Vec3& p, double best, Vec3& gradient) noexcept {
+  for (const auto& e : ends) {
+    const Vec3 d = p - e.c;
+    const double s = d.dot(e.n);
+    const Vec3 radial = d - s * e.n;
+    const double rho = radial.norm();
+    const double cyl = e.r - rho;
+    const double bottom = s + e.depth;
+    const double top = e.length - s;
+    const double v = std::min(cyl, std::min(bottom, top));
+    if (v > best) {
+      best = v;
+      if (v == cyl) {
+        gradient = rho > 1e-12 ? Vec3(-radial / rho) : Vec3::Zero();
+      } else if (v == bottom) {
+        gradient = e.n;
+      } else {
+        gradient = -e.n;
+      }
+    }
+  }
+  const double gn = gradient.norm();
+  if (gn > 1e-12) gradient /= gn;
+  return best;
+}
+}  // namespace
+
+double SurfaceField::sample(const Vec3& p, Vec3& gradient) const noexcept {
+  if (!all_finite(p)) {
+    gradient.setZero();
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return with_ends(impl_->ends, p, impl_->grid(p, gradient), gradient);
+}
+
+double SurfaceField::exact_clearance(const Vec3& p) const {
+  Vec3 g = Vec3::Zero();
+  return with_ends(impl_->ends, p, impl_->sd.query(p).distance, g);
+}
+
+double SurfaceField::exact_surface_distance(const Vec3& p) const {
+  return impl_->sd.query(p).distance;
+}
+
+void SurfaceField::bounds(Vec3& lo, Vec3& hi) const noexcept {
+  lo = impl_->lo;
+  hi = impl_->hi;
+}
+
+}  // namespace af
