@@ -159,9 +159,9 @@ Phantom make_bend(const BendParams& p) {
   ph.tree.branches.push_back(std::move(b));
   ph.access = AccessPort{Vec3::Zero(), Vec3::UnitX()};
   ph.description = "paper Fig. 8 bend: " + num(p.inlet_length * 1e3) + " mm inlet, " +
-                   num(p.bend_angle * 180.0 / kPi) + " deg bend of centerline radius " +
-                   num(p.bend_radius * 1e3) + " mm, " + num(p.outlet_length * 1e3) +
-                   " mm outlet, R = " + num(p.radius * 1e3) + " mm";
+                   num(std::round(p.bend_angle * 180.0 / kPi * 100.0) / 100.0) +
+                   " deg bend of centerline radius " + num(p.bend_radius * 1e3) + " mm, " +
+                   num(p.outlet_length * 1e3) + " mm outlet, R = " + num(p.radius * 1e3) + " mm";
   validate(ph.tree);
   return ph;
 }

@@ -333,10 +333,11 @@ int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
   if (!(std::isfinite(px) && std::isfinite(py) && std::isfinite(pz))) return first->seg;
 
   // scan the list in decreasing-bound order; stop where no later entry can reach `best`
-  auto scan = [&](double best, int best_j) {
+  auto scan = [&](double best, int best_j, int skip) {
     for (const Item* it = first; it != last; ++it) {
       if (static_cast<double>(it->ub) < best) break;
       const int j = it->seg;
+      if (j == skip) continue;  // already evaluated (the hint)
       const SegEval e = eval_segment(hot[static_cast<std::size_t>(j)], px, py, pz);
       // clearance <= radius, and |p - c| > radius - best + slack means clearance < best
       if (e.r < best) continue;
@@ -351,18 +352,18 @@ int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
     return std::pair<double, int>(best, best_j);
   };
   const double none = -std::numeric_limits<double>::infinity();
-  if (!(hint >= 0 && hint < nseg)) return scan(none, first->seg).second;
+  if (!(hint >= 0 && hint < nseg)) return scan(none, first->seg, -1).second;
 
   // the hint (last step's winner) sets the bar, so the scan usually stops at once. An unlisted
   // hint cannot beat the cell's winner where that is > -margin (it was pruned below a listed
   // segment); below that, check that a winning hint is listed, else scan without it
   const double cl_hint =
       clearance_of(eval_segment(hot[static_cast<std::size_t>(hint)], px, py, pz));
-  const auto [best, best_j] = scan(cl_hint, hint);
+  const auto [best, best_j] = scan(cl_hint, hint, hint);
   if (best_j == hint && !(best >= -options.query_margin)) {
     bool listed = false;
     for (const Item* it = first; it != last && !listed; ++it) listed = it->seg == hint;
-    if (!listed) return scan(none, nseg).second;
+    if (!listed) return scan(none, first->seg, -1).second;
   }
   return best_j;
 }

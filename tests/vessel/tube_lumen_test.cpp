@@ -2,10 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <random>
 #include <stdexcept>
 #include <vector>
+
+// heap allocation counter of this test executable (alloc_counter.cpp)
+extern std::atomic<bool> g_counting;
+extern std::atomic<long> g_allocations;
 
 namespace af {
 namespace {
@@ -195,6 +200,23 @@ TEST(QueryBatch, HintsDoNotChangeTheAnswer) {
   // and the same as a search over every segment, wherever the index is exact
   for (int i = 0; i < n; ++i)
     if (a[i].clearance > -5e-3) expect_same(a[i], lumen.query_exhaustive(pts[i]));
+}
+
+TEST(QueryBatch, AllocatesNothing) {
+  const TubeLumen lumen(make_aortic_arch({}).tree);
+  Vec3 lo, hi;
+  lumen.bounds(lo, hi);
+  std::vector<Vec3> pts;
+  for (int i = 0; i <= 1000; ++i) pts.push_back(lo + (hi - lo) * (i / 1000.0));
+  pts.push_back(Vec3(std::nan(""), 0, 0));
+  std::vector<LumenSample> out(pts.size());
+  std::vector<std::int32_t> hints(pts.size(), -1);
+  g_allocations = 0;
+  g_counting = true;
+  lumen.query_batch(pts, out, hints);
+  lumen.query_batch(pts, out, hints);
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
 }
 
 TEST(QueryBatch, NonFinitePointGivesNonFiniteClearanceWithoutCrashing) {
