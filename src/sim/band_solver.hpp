@@ -23,17 +23,22 @@ struct BandView {
 /// Factors the band in place into its Cholesky factor L. Returns false when a pivot is not
 /// positive (matrix not SPD), leaving the band partly overwritten.
 inline bool band_cholesky(const BandView& a) noexcept {
+  // row i of the factor is stored at row_i[i - p] for p in [i - kd, i]: dot products of two rows
+  // run backwards through memory with unit stride
+  const int w = a.kd + 1;
   for (int i = 0; i < a.n; ++i) {
+    double* row_i = a.band + static_cast<std::ptrdiff_t>(i) * w;
     const int j0 = std::max(0, i - a.kd);
     for (int j = j0; j <= i; ++j) {
-      double sum = a.at(i, j);
+      const double* row_j = a.band + static_cast<std::ptrdiff_t>(j) * w;
       const int p0 = std::max(j0, j - a.kd);
-      for (int p = p0; p < j; ++p) sum -= a.at(i, p) * a.at(j, p);
+      double sum = row_i[i - j];
+      for (int p = p0; p < j; ++p) sum -= row_i[i - p] * row_j[j - p];
       if (i == j) {
         if (!(sum > 0.0)) return false;
-        a.at(i, i) = std::sqrt(sum);
+        row_i[0] = std::sqrt(sum);
       } else {
-        a.at(i, j) = sum / a.at(j, j);
+        row_i[i - j] = sum / row_j[0];
       }
     }
   }
@@ -42,18 +47,21 @@ inline bool band_cholesky(const BandView& a) noexcept {
 
 /// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky.
 inline void band_solve(const BandView& l, double* b) noexcept {
+  const int w = l.kd + 1;
   // forward substitution L y = b
   for (int i = 0; i < l.n; ++i) {
+    const double* row_i = l.band + static_cast<std::ptrdiff_t>(i) * w;
     double sum = b[i];
-    for (int p = std::max(0, i - l.kd); p < i; ++p) sum -= l.at(i, p) * b[p];
-    b[i] = sum / l.at(i, i);
+    for (int p = std::max(0, i - l.kd); p < i; ++p) sum -= row_i[i - p] * b[p];
+    b[i] = sum / row_i[0];
   }
   // back substitution L^T x = y
   for (int i = l.n - 1; i >= 0; --i) {
     double sum = b[i];
     const int p1 = std::min(l.n - 1, i + l.kd);
-    for (int p = i + 1; p <= p1; ++p) sum -= l.at(p, i) * b[p];
-    b[i] = sum / l.at(i, i);
+    for (int p = i + 1; p <= p1; ++p)
+      sum -= l.band[static_cast<std::ptrdiff_t>(p) * w + (p - i)] * b[p];
+    b[i] = sum / l.band[static_cast<std::ptrdiff_t>(i) * w];
   }
 }
 

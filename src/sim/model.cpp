@@ -101,7 +101,6 @@ Workspace make_workspace(const Model& m) {
   Workspace w;
   w.samples.resize(n);
   w.band.assign(ndof * (detail::kBand + 1), 0.0);
-  w.band_full.assign(ndof * (detail::kBand + 1), 0.0);
   w.rhs.assign(ndof, 0.0);
   w.dx.assign(ndof, 0.0);
   w.f.assign(n, Vec3::Zero());
@@ -118,6 +117,7 @@ Workspace make_workspace(const Model& m) {
   w.viscous_c.assign(n, 0.0);
   w.blood_v.assign(n, Vec3::Zero());
   w.blood_f.assign(n, 0.0);
+  w.blood_dir.assign(n, Vec3::UnitX());
   return w;
 }
 

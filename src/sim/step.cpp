@@ -37,24 +37,24 @@ void place_in_sheath(const Model& m, State& s, double insertion, double rotation
 
 namespace {
 
-// add a 3x3 block to the symmetric band at node block (bi, bj), bi >= bj
-inline void add_block(const BandView& a, int bi, int bj, const Mat3& blk) noexcept {
+// add a 3x3 block to the symmetric band: a diagonal block (lower triangle) at node bi, or the
+// off-diagonal block (bi, bj), bi > bj, in full
+inline void add_diag_block(const BandView& a, int bi, const Mat3& blk) noexcept {
   for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) {
-      const int i = 3 * bi + r;
-      const int j = 3 * bj + c;
-      if (i >= j) a.at(i, j) += blk(r, c);
-    }
+    double* row = a.band + static_cast<std::ptrdiff_t>(3 * bi + r) * (a.kd + 1);
+    for (int c = 0; c <= r; ++c) row[r - c] += blk(r, c);
+  }
+}
+inline void add_offdiag_block(const BandView& a, int bi, int bj, const Mat3& blk) noexcept {
+  const int off = 3 * (bi - bj);
+  for (int r = 0; r < 3; ++r) {
+    double* row = a.band + static_cast<std::ptrdiff_t>(3 * bi + r) * (a.kd + 1);
+    for (int c = 0; c < 3; ++c) row[off + r - c] += blk(r, c);
   }
 }
 
 inline void add_diag_scalar(const BandView& a, int bi, double v) noexcept {
   for (int r = 0; r < 3; ++r) a.at(3 * bi + r, 3 * bi + r) += v;
-}
-
-// A(i, j) of the symmetric band for any i, j within the band
-inline double sym_at(const BandView& a, int i, int j) noexcept {
-  return i >= j ? a.at(i, j) : a.at(j, i);
 }
 
 }  // namespace
@@ -166,6 +166,7 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
     const Vec3 dir = ls.flow_along_tangent >= 0.0 ? ls.tangent : Vec3(-ls.tangent);
     const double fb = calc_blood_force(fp.blood.viscosity, l, ls.radius, qf, m.contact_area);
     w.blood_f[i] = fb;
+    w.blood_dir[i] = dir;
     w.blood_v[i] = calc_mean_blood_velocity(qf, ls.radius, r_inst) * dir;
     w.viscous_c[i] = fp.viscous.stokes_k * fp.blood.viscosity * l;
     if (m.spec.apply_flow_forces && i >= k) w.f[i] += fb * dir;
@@ -174,7 +175,9 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
   // elastic forces: stretching springs EA/h and quadratic bending EI/(2h^3)|x_{i-1}-2x_i+x_{i+1}|^2
   const double ks = m.stretch_stiffness;
   const double kb = m.bend_stiffness / (h * h * h);
-  for (int e = 0; e + 1 < n; ++e) {
+  // only elements that touch a free node matter: edges from node k-2, stencils centred from k-1
+  const int n0 = std::max(0, k - 2);
+  for (int e = n0; e + 1 < n; ++e) {
     const Vec3 dv = s.x[e + 1] - s.x[e];
     const double l = dv.norm();
     const Vec3 t = dv / l;
@@ -182,20 +185,20 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
     w.f[e] += fs;
     w.f[e + 1] -= fs;
   }
-  for (int i = 1; i + 1 < n; ++i) {
+  for (int i = n0 + 1; i + 1 < n; ++i) {
     const Vec3 b = s.x[i - 1] - 2.0 * s.x[i] + s.x[i + 1];
     w.f[i - 1] -= kb * b;
     w.f[i] += 2.0 * kb * b;
     w.f[i + 1] -= kb * b;
   }
 
-  // assemble (M/dt^2 + C/dt + K) dx = M v/dt + f for all nodes
+  // assemble (M/dt^2 + C/dt + K) dx = M v/dt + f for the rows from node n0 on
   const int ndof = 3 * n;
-  std::fill(w.band.begin(), w.band.end(), 0.0);
+  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(3 * n0) * (kBand + 1), w.band.end(), 0.0);
   const detail::BandView a{w.band.data(), ndof, kBand};
   const double m_dt2 = m.node_mass / (dt * dt);
   const double c_mass = m.spec.mass_damping * m.node_mass;
-  for (int i = 0; i < n; ++i) {
+  for (int i = n0; i < n; ++i) {
     detail::add_diag_scalar(a, i, m_dt2);
     if (i < k) continue;
     detail::add_diag_scalar(a, i, (c_mass + w.viscous_c[i]) / dt);
@@ -204,23 +207,23 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
       const Mat3 nnt = nn * nn.transpose();
       const Mat3 blk = (w.contact_k[i] + w.contact_d[i] / dt) * nnt +
                        (w.friction_c[i] / dt) * (Mat3::Identity() - nnt);
-      detail::add_block(a, i, i, blk);
+      detail::add_diag_block(a, i, blk);
     }
   }
-  for (int e = 0; e + 1 < n; ++e) {
+  for (int e = n0; e + 1 < n; ++e) {
     const Vec3 dv = s.x[e + 1] - s.x[e];
     const double l = dv.norm();
     const Vec3 t = dv / l;
     const Mat3 tt = t * t.transpose();
     // geometric stiffness only when stretched, so the matrix stays positive definite
     const Mat3 hs = ks * (tt + std::max(0.0, 1.0 - h / l) * (Mat3::Identity() - tt));
-    detail::add_block(a, e, e, hs);
-    detail::add_block(a, e + 1, e + 1, hs);
-    detail::add_block(a, e + 1, e, -hs);
+    detail::add_diag_block(a, e, hs);
+    detail::add_diag_block(a, e + 1, hs);
+    detail::add_offdiag_block(a, e + 1, e, -hs);
   }
   const double kbd = kb * (1.0 + m.spec.stiffness_damping / dt);
   static constexpr double kStencil[3] = {1.0, -2.0, 1.0};
-  for (int i = 1; i + 1 < n; ++i) {
+  for (int i = n0 + 1; i + 1 < n; ++i) {
     for (int p = 0; p < 3; ++p) {
       for (int c = 0; c <= p; ++c) {
         const double v = kbd * kStencil[p] * kStencil[c];
@@ -228,32 +231,14 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
       }
     }
   }
-  for (int i = 0; i < n; ++i) {
-    Vec3 b = m.node_mass * s.v[i] / dt + w.f[i];
-    if (i >= k) b += w.viscous_c[i] * w.blood_v[i];
+  for (int i = k; i < n; ++i) {
+    const Vec3 b = m.node_mass * s.v[i] / dt + w.f[i] + w.viscous_c[i] * w.blood_v[i];
     w.rhs[3 * i] = b.x();
     w.rhs[3 * i + 1] = b.y();
     w.rhs[3 * i + 2] = b.z();
   }
 
-  // reaction on the sheath nodes, part 1: rows of sheath DOFs times sheath increments, minus rhs
   const int kdof = 3 * k;
-  Vec3 reaction = Vec3::Zero();
-  double coupling[kBand][kBand] = {};  // A(r, c) for sheath rows near the boundary, free cols
-  for (int r = 0; r < kdof; ++r) {
-    double sum = -w.rhs[r];
-    const int c0 = std::max(0, r - kBand);
-    const int c1 = std::min(ndof - 1, r + kBand);
-    for (int c = c0; c <= c1; ++c) {
-      const double arc = detail::sym_at(a, r, c);
-      if (c < kdof) {
-        sum += arc * w.dx[c];
-      } else {
-        coupling[r - (kdof - kBand)][c - kdof] = arc;
-      }
-    }
-    reaction[r % 3] += sum;
-  }
   // move the known sheath increments to the free rows' right-hand side
   for (int r = kdof; r < std::min(ndof, kdof + kBand); ++r) {
     for (int c = std::max(0, r - kBand); c < kdof; ++c) w.rhs[r] -= a.at(r, c) * w.dx[c];
@@ -270,21 +255,28 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
       for (int r = kdof; r < ndof; ++r) w.dx[r] = w.rhs[r];
     }
   }
-  // reaction, part 2: coupling of the boundary sheath rows to the free increments
-  for (int rr = 0; rr < kBand; ++rr) {
-    const int r = kdof - kBand + rr;
-    if (r < 0) continue;
-    double sum = 0.0;
-    for (int cc = 0; cc < kBand && kdof + cc < ndof; ++cc)
-      sum += coupling[rr][cc] * w.dx[kdof + cc];
-    reaction[r % 3] += sum;
-  }
-
-  // update positions and velocities
+  // update positions and velocities. The constraint force on the sheath nodes follows from the
+  // momentum balance of the whole rod, since internal forces cancel:
+  // reaction = sum_i m (v_i^{n+1} - v_i^n)/dt - sum_i f_ext,i (as applied by the implicit step)
+  Vec3 reaction = Vec3::Zero();
   for (int i = 0; i < n; ++i) {
     const Vec3 dxi(w.dx[3 * i], w.dx[3 * i + 1], w.dx[3 * i + 2]);
+    const Vec3 v_new = dxi / dt;
+    Vec3 f_ext = s.f_applied[i] + g;
+    if (i >= k) {
+      f_ext += w.contact_f0[i] * w.contact_n[i] - (c_mass + w.viscous_c[i]) * v_new +
+               w.viscous_c[i] * w.blood_v[i];
+      if (m.spec.apply_flow_forces) f_ext += w.blood_f[i] * w.blood_dir[i];
+      if (w.contact_k[i] > 0.0) {
+        const Vec3& nn = w.contact_n[i];
+        const double vn = nn.dot(v_new);
+        f_ext -=
+            (w.contact_k[i] * dt + w.contact_d[i]) * vn * nn + w.friction_c[i] * (v_new - vn * nn);
+      }
+    }
+    reaction += m.node_mass * (v_new - s.v[i]) / dt - f_ext;
     s.x[i] += dxi;
-    s.v[i] = dxi / dt;
+    s.v[i] = v_new;
   }
 
   // torsion: edges e in [0, n-1) with angle phi_e; edges [0, k-1) lie in the sheath

@@ -115,7 +115,6 @@ struct State {
 struct Workspace {
   std::vector<LumenSample> samples;       ///< lumen answers for the free nodes
   std::vector<double> band;               ///< banded system matrix (3 DOF per node, half-band 8)
-  std::vector<double> band_full;          ///< copy of the unfactored matrix for the reaction
   std::vector<double> rhs;                ///< [N] right-hand side, then the solution dx [m]
   std::vector<double> dx;                 ///< [m] position increments of all nodes
   std::vector<Vec3> f;                    ///< [N] explicit forces per node at the start of the step
@@ -130,6 +129,7 @@ struct Workspace {
   std::vector<double> viscous_c;          ///< [N s/m] per-node Stokes coefficient k eta l
   std::vector<Vec3> blood_v;              ///< [m/s] mean blood velocity at each node
   std::vector<double> blood_f;            ///< [N] |F_b| of each node
+  std::vector<Vec3> blood_dir;            ///< unit flow direction at each node
 };
 
 /// Creates the initial state: tip at the access point (insertion 0), rod straight in the sheath.
