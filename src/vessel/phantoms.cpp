@@ -257,7 +257,7 @@ Phantom make_aortic_arch(const AorticArchParams& p) {
   // common iliac, the abdominal and thoracic aorta, over an oblique arch (width 70 mm between
   // the ascending and descending aorta, height 40 mm) down the ascending aorta to the root.
   // Junction control points (where a side branch leaves) split the route into branches.
-  const double kA = 1.5, kD = 3.0, kF = 3.0;  // [mm] sampling: arch, descending, iliofemoral
+  const double kA = 2.0, kD = 3.0, kF = 3.0;  // [mm] sampling: arch, descending, iliofemoral
   const Vec3 arch_base(40.0, 57.0, 0.0);      // [mm] ascending -> descending, at the base
   const Vec3 arch_c(7.5, 0.0, 330.0);         // [mm] centre of the base line
   const Vec3 arch_u = arch_base.normalized();

@@ -65,12 +65,15 @@ inline bool beats(double cl, int j, double best, int best_j) noexcept {
   return cl > best || (cl == best && j < best_j);
 }
 
-/// One entry of a grid cell's list: a segment and an upper bound of its clearance anywhere in
-/// the cell [m] (rounded up to float). Lists are sorted by decreasing bound, so a scan stops at
-/// the first entry whose bound is below the best clearance found so far.
+/// One entry of a grid cell's list: a segment, an upper bound of its clearance anywhere in the
+/// cell [m] (rounded up to float) and the segment's bounding sphere. Lists are sorted by decreasing
+/// bound, so a scan stops at the first entry whose bound is below the best clearance found so far.
 struct Item {
   std::int32_t seg;
   float ub;
+  // bounding sphere test without touching the segment: clearance(p) <= reach - |p - m|
+  float mx, my, mz;  // [m] midpoint of the (extended) segment, rounded to float
+  float reach;       // [m] largest radius + half length + the midpoint's rounding, rounded up
 };
 
 /// Absolute slack [m] that keeps the cheap rejection tests conservative against rounding.
@@ -298,22 +301,42 @@ void TubeLumen::Impl::build_grid() {
     offsets[static_cast<std::size_t>(c) + 1] = offsets[static_cast<std::size_t>(c)] + k;
     max_candidates = std::max(max_candidates, static_cast<int>(k));
   }
-  items.assign(offsets.back(), Item{-1, 0.0f});
+  // each segment's bounding sphere, in floats rounded so that the test stays conservative
+  const float inf_f = std::numeric_limits<float>::infinity();
+  auto round_up = [&](double v) {
+    float f = static_cast<float>(v);
+    if (static_cast<double>(f) < v) f = std::nextafter(f, inf_f);
+    return f;
+  };
+  std::vector<Item> sphere(static_cast<std::size_t>(nseg));
+  for (int j = 0; j < nseg; ++j) {
+    const SegHot& sh = hot[static_cast<std::size_t>(j)];
+    const Vec3 a(sh.ax, sh.ay, sh.az), d(sh.dx, sh.dy, sh.dz);
+    const Vec3 m = a + 0.5 * (sh.umin + sh.umax) * d;
+    Item& it = sphere[static_cast<std::size_t>(j)];
+    it.seg = j;
+    it.mx = static_cast<float>(m.x());
+    it.my = static_cast<float>(m.y());
+    it.mz = static_cast<float>(m.z());
+    const Vec3 mf(it.mx, it.my, it.mz);
+    it.reach = round_up(std::max(sh.ra, sh.ra + sh.dr) + 0.5 * (sh.umax - sh.umin) * d.norm() +
+                        (m - mf).norm() + 1e-9);
+  }
+  items.assign(offsets.back(), Item{-1, 0.0f, 0.0f, 0.0f, 0.0f, inf_f});
   std::vector<std::uint32_t> cursor(offsets.begin(), offsets.end() - 1);
   for (int j = 0; j < nseg; ++j)
     for_cells(j, [&](std::int64_t c, double cl, double slack) {
       const std::size_t cu = static_cast<std::size_t>(c);
       if (cl + slack < std::max(lower[cu], -margin)) return;
-      const double ub = cl + slack;
-      float f = static_cast<float>(ub);
-      if (static_cast<double>(f) < ub)
-        f = std::nextafter(f, std::numeric_limits<float>::infinity());
-      items[cursor[cu]++] = Item{j, f};
+      Item it = sphere[static_cast<std::size_t>(j)];
+      it.ub = round_up(cl + slack);
+      items[cursor[cu]++] = it;
     });
   for (std::int64_t c = 0; c < ncell; ++c) {
     const std::size_t cu = static_cast<std::size_t>(c);
     if (count[cu] == 0) {
-      items[offsets[cu]] = Item{rep[cu], std::numeric_limits<float>::infinity()};
+      items[offsets[cu]] = sphere[static_cast<std::size_t>(rep[cu])];
+      items[offsets[cu]].ub = inf_f;
       continue;
     }
     std::sort(items.begin() + offsets[cu], items.begin() + offsets[cu + 1],
@@ -338,6 +361,11 @@ int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
       if (static_cast<double>(it->ub) < best) break;
       const int j = it->seg;
       if (j == skip) continue;  // already evaluated (the hint)
+      // bounding sphere: |p - m| > reach - best + slack means clearance < best
+      const double qx = px - static_cast<double>(it->mx), qy = py - static_cast<double>(it->my),
+                   qz = pz - static_cast<double>(it->mz);
+      const double lim = static_cast<double>(it->reach) - best + kSlack;
+      if (qx * qx + qy * qy + qz * qz > lim * lim) continue;
       const SegEval e = eval_segment(hot[static_cast<std::size_t>(j)], px, py, pz);
       // clearance <= radius, and |p - c| > radius - best + slack means clearance < best
       if (e.r < best) continue;
