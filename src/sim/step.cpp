@@ -60,6 +60,13 @@ inline void add_diag_scalar(const BandView& a, int bi, double v) noexcept {
 }  // namespace
 }  // namespace detail
 
+double calc_node_wall_stiffness(const Model& m, double wall_thickness,
+                                double cell_length) noexcept {
+  const double r = m.spec.instrument.radius;
+  return calc_wall_stiffness(m.spec.forces.collision.wall_modulus, m.contact_area, wall_thickness) *
+         cell_length / (2.0 * r);
+}
+
 void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noexcept {
   using detail::kBand;
   const int n = m.n_nodes;
@@ -127,9 +134,7 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
     // length l_c carries K l_c / (2r), so the wall's stiffness per length does not depend on
     // the discretization (docs/physics.md §3)
     const double l_c = (i == n - 1) ? 0.5 * h : h;
-    const double k_wall =
-        calc_wall_stiffness(fp.collision.wall_modulus, m.contact_area, ls.wall_thickness) * l_c /
-        (2.0 * r_inst);
+    const double k_wall = calc_node_wall_stiffness(m, ls.wall_thickness, l_c);
     double f_spring = 0.0;
     double kc = 0.0;
     if (dX <= fp.collision.max_deformation) {

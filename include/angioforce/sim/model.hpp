@@ -132,6 +132,13 @@ struct Workspace {
   std::vector<Vec3> blood_dir;            ///< unit flow direction at each node
 };
 
+/// Soft-wall stiffness of one contact node whose cell has length `cell_length` [m] against a
+/// wall of thickness `wall_thickness` [m]: the paper's K = E S / X (eq. 2) scaled by
+/// cell_length / (2 r), one paper element being the rod length 2r whose footprint is S = pi r^2
+/// (docs/physics.md §3) [N/m]. The reference engine uses the same mapping.
+double calc_node_wall_stiffness(const Model& m, double wall_thickness,
+                                double cell_length) noexcept;
+
 /// Creates the initial state: tip at the access point (insertion 0), rod straight in the sheath.
 State make_state(const Model& m);
 Workspace make_workspace(const Model& m);
