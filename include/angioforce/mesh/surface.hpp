@@ -61,8 +61,10 @@ struct OpenEnd {
 
 /// Options of `prepare_surface`.
 struct SurfaceOptions {
-  /// [m] vertices closer than this are merged (spatial hash with cells of this size).
-  double weld_tolerance = 1.0e-6;
+  /// [m] vertices closer than this are merged (spatial hash with cells of this size). 0.1 um:
+  /// merges the copies of a vertex that STL stores per triangle (bit-identical or float32
+  /// rounding apart) but keeps the shared aorta's real sub-0.01 mm edges (README counts).
+  double weld_tolerance = 1.0e-7;
   /// a boundary loop is an open end when its radius is at least this fraction of the largest
   /// loop's radius and at least `min_open_end_radius`; smaller loops are holes (warned about and
   /// closed like the ends for the inside test, but no instrument passes them).

@@ -1,0 +1,13 @@
+# CT anatomy tests (issue 3).
+find_package(pugixml REQUIRED)
+find_package(tinyobjloader REQUIRED)
+af_test(mesh_readers_test SOURCES readers_test.cpp DEPS af_mesh)
+
+# the same reader tests on reader sources compiled with AddressSanitizer + UBSan, part of the
+# normal suite (no extra CI step)
+af_test(mesh_readers_asan_test SOURCES readers_test.cpp ${AF_MESH_READER_SOURCES}
+        DEPS Eigen3::Eigen ${AF_MESH_READER_DEPS})
+target_include_directories(mesh_readers_asan_test PRIVATE ${PROJECT_SOURCE_DIR}/include)
+target_compile_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefined
+                       -fno-sanitize-recover=all -fno-omit-frame-pointer)
+target_link_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefined)
