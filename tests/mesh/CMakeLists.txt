@@ -11,3 +11,5 @@ target_include_directories(mesh_readers_asan_test PRIVATE ${PROJECT_SOURCE_DIR}/
 target_compile_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefined
                        -fno-sanitize-recover=all -fno-omit-frame-pointer)
 target_link_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefined)
+
+af_test(mesh_lumen_test SOURCES mesh_lumen_test.cpp DEPS af_mesh)
