@@ -28,6 +28,10 @@ struct TubeLumenOptions {
 /// segment (truncated cones); branches overlap at bifurcations and the lumen is their union
 /// (a point's clearance is the largest over the segments near it). Nearest-segment search uses
 /// a uniform grid built once at construction; a query touches a bounded number of cells.
+/// Per segment, clearance = R(u) - |p - c(u)| with c the closest axis point (docs/anatomy.md).
+/// In the straight extensions of open ends (TubeLumenOptions::end_extension) `arc_length` is
+/// < 0 before a root's first point and > the branch length past a terminal end. Hints are
+/// segment indices; any hint value gives the same (bit-identical) answer.
 class TubeLumen final : public Lumen {
  public:
   /// Validates the tree (throws std::invalid_argument naming the problem) and builds the index.
