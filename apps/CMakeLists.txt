@@ -1,7 +1,7 @@
 # The angioforce CLI: one file per subcommand (apps/angioforce/cmd_<name>.cpp), each registering
 # itself through apps/angioforce/commands.hpp. A command's file is compiled in when it exists.
 set(AF_COMMANDS simulate inspect reference calibrate run emulate_device replay)
-set(af_cli_sources angioforce/main.cpp angioforce/cli_common.cpp)
+set(af_cli_sources angioforce/main.cpp angioforce/cli_common.cpp angioforce/web_ui.cpp)
 set(af_cli_defs "")
 foreach(cmd ${AF_COMMANDS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/angioforce/cmd_${cmd}.cpp)

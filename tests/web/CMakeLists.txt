@@ -1,0 +1,19 @@
+# the training view: protocol, asset resolution, the server over real sockets, and the
+# end-to-end browser test (Debian chromium driven by playwright-core)
+af_test(web_test SOURCES protocol_test.cpp static_files_test.cpp server_test.cpp
+        DEPS af_web TIMEOUT 120)
+add_executable(web_demo web_demo.cpp)
+target_link_libraries(web_demo PRIVATE af_options af_web)
+
+# end-to-end: chromium + playwright-core against `angioforce run` (or web_demo until `run`
+# exists); exit code 77 = skipped (chromium or the npm packages missing)
+find_program(AF_NODE node)
+if(AF_NODE AND TARGET web_assets)
+  add_test(NAME web_e2e
+           COMMAND ${AF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.mjs
+                   --angioforce $<TARGET_FILE:angioforce> --demo $<TARGET_FILE:web_demo>
+                   --web-dir ${AF_WEB_DIST} --out ${CMAKE_BINARY_DIR}/web-e2e)
+  set_tests_properties(web_e2e PROPERTIES
+    ENVIRONMENT "AF_WEB_NODE_MODULES=${AF_WEB_NODE_MODULES}"
+    SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS e2e)
+endif()

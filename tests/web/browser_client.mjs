@@ -1,0 +1,25 @@
+// Keeps the training view open in headless chromium for a while (a connected browser for the
+// web_load benchmark). Usage: node browser_client.mjs <url> <seconds>
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+
+const [url, seconds = '10'] = process.argv.slice(2);
+const { chromium } = createRequire(path.join(process.env.AF_WEB_NODE_MODULES ?? '.', 'noop.js'))('playwright-core');
+const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'af-bench-chromium-'));
+const context = await chromium.launchPersistentContext(dir, {
+  executablePath: process.env.AF_CHROMIUM ?? '/usr/bin/chromium',
+  headless: true,
+  viewport: { width: 1600, height: 900 },
+  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
+    '--disable-sync', '--no-first-run', '--disable-quic', '--use-gl=swiftshader', '--enable-unsafe-swiftshader'],
+});
+const page = context.pages()[0] ?? (await context.newPage());
+await page.goto(url);
+await page.waitForFunction(() => window.__af && window.__af.stateFrames > 0, null, { timeout: 20000 }).catch(() => {});
+await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
+const frames = await page.evaluate(() => window.__af?.stateFrames ?? 0).catch(() => 0);
+console.log(`browser_client: ${frames} state frames received`);
+await context.close();
+fs.rmSync(dir, { recursive: true, force: true });

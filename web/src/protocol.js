@@ -1,0 +1,87 @@
+// Decoding of the server's messages (docs/training-view.md, "Messages"). The binary state frame
+// mirrors include/angioforce/web/protocol.hpp; its f64 field names come from the server's hello
+// so that the order is defined in one place.
+
+export const STATE_MAGIC = 0x31534641; // "AFS1"
+export const PROTOCOL_VERSION = 1;
+const SCALARS_AT = 72;
+
+export const RUN_STATES = ['running', 'paused', 'stopped'];
+export const LINK_STATES = ['virtual', 'handshake', 'connected', 'link-lost'];
+
+export const FLAG_FORCE_WARNING = 1;
+export const FLAG_EXCESSIVE_DEFORMATION = 2;
+export const FLAG_NON_FINITE = 4;
+export const FLAG_INPUT_REJECTED = 8;
+
+// the names the server sent in its hello; this default matches protocol version 1
+export const DEFAULT_SCALARS = [
+  't', 'insertion', 'rotation', 'tip_x', 'tip_y', 'tip_z',
+  'f_collision', 'f_friction', 'f_blood', 'f_viscous', 'f_sum', 'f_fused', 'f_proximal',
+  'torque_proximal', 'max_deformation', 'insertion_speed', 'tip_arc_length',
+  'w_collision', 'w_friction', 'w_blood', 'w_viscous',
+  'force_command', 'torque_command', 'force_threshold',
+  'period_p50', 'period_p99', 'period_p999', 'period_max',
+  'compute_p50', 'compute_p99', 'compute_p999', 'compute_max',
+];
+
+/** Decodes one binary state frame; throws Error naming the problem. */
+export function decodeState(buffer, scalars = DEFAULT_SCALARS) {
+  const headerBytes = SCALARS_AT + 8 * scalars.length;
+  if (buffer.byteLength < headerBytes) throw new Error(`state frame of ${buffer.byteLength} bytes is too short`);
+  const dv = new DataView(buffer);
+  if (dv.getUint32(0, true) !== STATE_MAGIC) throw new Error('state frame: bad magic');
+  const version = dv.getUint16(4, true);
+  if (version !== PROTOCOL_VERSION) throw new Error(`state frame: version ${version} not supported`);
+  const nNodes = dv.getUint32(8, true);
+  if (buffer.byteLength !== headerBytes + 16 * nNodes) throw new Error('state frame: size does not match n_nodes');
+  const flags = dv.getUint32(12, true);
+  const s = {
+    link: LINK_STATES[dv.getUint8(6)] ?? 'unknown',
+    run: RUN_STATES[dv.getUint8(7)] ?? 'unknown',
+    nNodes,
+    flags,
+    forceWarning: (flags & FLAG_FORCE_WARNING) !== 0,
+    excessiveDeformation: (flags & FLAG_EXCESSIVE_DEFORMATION) !== 0,
+    tick: Number(dv.getBigUint64(16, true)),
+    sceneGeneration: Number(dv.getBigUint64(24, true)),
+    framesDropped: Number(dv.getBigUint64(32, true)),
+    deformationEvents: Number(dv.getBigUint64(40, true)),
+    loopTicks: Number(dv.getBigUint64(48, true)),
+    overruns: Number(dv.getBigUint64(56, true)),
+    contacts: dv.getInt32(64, true),
+    tipBranch: dv.getInt32(68, true),
+  };
+  for (let i = 0; i < scalars.length; ++i) s[scalars[i]] = dv.getFloat64(SCALARS_AT + 8 * i, true);
+  // node positions [m] and per-node contact force [N]: views into a copy, 4-byte aligned
+  const body = buffer.slice(headerBytes);
+  s.x = new Float32Array(body, 0, 3 * nNodes);
+  s.contactForce = new Float32Array(body, 12 * nNodes, nNodes);
+  return s;
+}
+
+/** Page -> server messages (validated strictly by the server). */
+export const msg = {
+  command: (type) => JSON.stringify({ type }),
+  scenario: (name) => JSON.stringify({ type: 'scenario', name }),
+  keys: (k) => JSON.stringify({ type: 'keys', push: k.push, pull: k.pull, ccw: k.ccw, cw: k.cw }),
+};
+
+/** Metrics as the downloadable JSON and CSV (same fields as GET /api/metrics[.csv]). */
+export const METRIC_FIELDS = [
+  'procedure_time_s', 'tip_path_length_m', 'max_proximal_force_N', 'mean_proximal_force_N',
+  'time_above_threshold_s', 'wall_contacts', 'excessive_deformation_events',
+];
+
+export function metricsJson(m, scenario) {
+  const o = {};
+  for (const k of METRIC_FIELDS) o[k] = m[k] ?? null;
+  o.scenario = scenario;
+  return JSON.stringify(o, null, 2) + '\n';
+}
+
+export function metricsCsv(m, scenario) {
+  const q = `"${String(scenario).replaceAll('"', '""')}"`;
+  const row = METRIC_FIELDS.map((k) => (m[k] === null || m[k] === undefined ? '' : String(m[k])));
+  return `scenario,${METRIC_FIELDS.join(',')}\n${q},${row.join(',')}\n`;
+}

@@ -1,0 +1,224 @@
+// The 3D view: the lumen as a semi-transparent surface (the scene's triangles, or tubes built
+// from the centreline), the instrument as a tube through the snapshot's nodes, and contact
+// points coloured by their force. Orbit / zoom / pan with the mouse.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+
+import { DynamicTube, MM, branchPoints, sceneBox, tubeGeometry } from './geometry.js';
+import { forceColor } from './format.js';
+import { ANTERIOR, LEFT, SUPERIOR } from './patient.js';
+
+const MAX_NODES = 1024;
+const MAX_CONTACTS = 256;
+
+export class Scene3D {
+  constructor(host) {
+    this.host = host;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, powerPreference: 'high-performance' });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    this.renderer.setClearColor(0x070b10, 1);
+    host.appendChild(this.renderer.domElement);
+    this.renderer.domElement.id = 'canvas3d-gl';
+
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(35, 1, 0.5, 10000);
+    this.camera.up.copy(SUPERIOR);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.enableDamping = true;
+    this.controls.dampingFactor = 0.12;
+    this.controls.screenSpacePanning = true;
+
+    // lights: a soft sky/ground fill and a key light that moves with the camera
+    this.scene.add(new THREE.HemisphereLight(0xdde8f5, 0x1a2230, 1.1));
+    this.key = new THREE.DirectionalLight(0xffffff, 1.6);
+    this.camera.add(this.key);
+    this.key.position.set(0.4, 0.8, 0.2);
+    this.scene.add(this.camera);
+
+    this.lumen = new THREE.Group();
+    this.scene.add(this.lumen);
+    this.grid = null;
+
+    // instrument: a dynamic tube and a bright tip
+    this.tube = new DynamicTube(MAX_NODES, 8);
+    this.instrument = new THREE.Mesh(
+      this.tube.geometry,
+      new THREE.MeshStandardMaterial({ color: 0xe9eef5, emissive: 0x3a4654, metalness: 0.3, roughness: 0.35 }),
+    );
+    this.instrument.frustumCulled = false;
+    this.instrument.renderOrder = 1;
+    this.scene.add(this.instrument);
+    this.tip = new THREE.Mesh(
+      new THREE.SphereGeometry(1, 20, 14),
+      new THREE.MeshStandardMaterial({ color: 0xffffff, emissive: 0x9ad7ff, emissiveIntensity: 0.6 }),
+    );
+    this.tip.visible = false;
+    this.scene.add(this.tip);
+
+    // contacts: instanced spheres coloured by force
+    this.contacts = new THREE.InstancedMesh(
+      new THREE.SphereGeometry(1, 16, 12),
+      new THREE.MeshStandardMaterial({ color: 0xffffff, emissive: 0x000000, roughness: 0.5, toneMapped: false }),
+      MAX_CONTACTS,
+    );
+    this.contacts.count = 0;
+    this.contacts.frustumCulled = false;
+    this.contacts.renderOrder = 2;
+    this.scene.add(this.contacts);
+    this.label = document.createElement('div');
+    this.label.className = 'contact-label';
+    this.label.hidden = true;
+    host.appendChild(this.label);
+
+    this.radius = 0.45; // [mm] drawn instrument radius (never thinner than visible)
+    this.follow = false;
+    this.box = new THREE.Box3(new THREE.Vector3(-50, -50, -50), new THREE.Vector3(50, 50, 50));
+    this.tmp = { m: new THREE.Matrix4(), c: new THREE.Color(), v: new THREE.Vector3() };
+    this.maxLabelPos = null;
+    this.fit();
+
+    this.resize();
+    new ResizeObserver(() => this.resize()).observe(host);
+  }
+
+  resize() {
+    const w = Math.max(1, this.host.clientWidth);
+    const h = Math.max(1, this.host.clientHeight);
+    this.renderer.setSize(w, h, false);
+    this.renderer.domElement.style.width = `${w}px`;
+    this.renderer.domElement.style.height = `${h}px`;
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  /** Frames the whole vessel, seen from the front and slightly from the patient's left. */
+  fit() {
+    const center = this.box.getCenter(new THREE.Vector3());
+    const size = this.box.getSize(new THREE.Vector3()).length();
+    const dir = ANTERIOR.clone().multiplyScalar(0.9).addScaledVector(LEFT, 0.35).addScaledVector(SUPERIOR, 0.15).normalize();
+    const dist = (0.42 * size) / Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    this.camera.position.copy(center).addScaledVector(dir, dist);
+    this.camera.near = Math.max(0.1, dist / 200);
+    this.camera.far = dist * 20;
+    this.camera.updateProjectionMatrix();
+    this.controls.target.copy(center);
+    this.controls.update();
+  }
+
+  /** Rebuilds the lumen for a new scene message. */
+  setScene(scene) {
+    for (const child of [...this.lumen.children]) {
+      child.geometry?.dispose();
+      this.lumen.remove(child);
+    }
+    const wall = new THREE.MeshPhysicalMaterial({
+      color: 0xe0706a, emissive: 0x3a1010, roughness: 0.5, metalness: 0.0,
+      transparent: true, opacity: 0.34, side: THREE.DoubleSide, depthWrite: false,
+    });
+    const v = scene.surface?.vertices ?? [];
+    const t = scene.surface?.triangles ?? [];
+    if (t.length >= 3 && v.length >= 9) {
+      // the scene's own surface (CT-derived meshes)
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(new Float32Array(v.map((c) => c * MM)), 3));
+      g.setIndex(new THREE.BufferAttribute(new Uint32Array(t), 1));
+      g.computeVertexNormals();
+      this.lumen.add(new THREE.Mesh(g, wall));
+    } else {
+      // tubes around each centreline branch, radius per point
+      for (const b of scene.branches) {
+        const pts = branchPoints(b);
+        if (pts.length < 2) continue;
+        const radii = b.radius.map((r) => r * MM);
+        this.lumen.add(new THREE.Mesh(tubeGeometry(pts, radii, 28), wall));
+      }
+    }
+    // the centreline as a faint guide
+    const lineMat = new THREE.LineBasicMaterial({ color: 0x7a3a3a, transparent: true, opacity: 0.55 });
+    for (const b of scene.branches) {
+      const pts = branchPoints(b);
+      if (pts.length >= 2) this.lumen.add(new THREE.Line(new THREE.BufferGeometry().setFromPoints(pts), lineMat));
+    }
+
+    // a floor grid behind the patient gives depth
+    this.box = sceneBox(scene);
+    if (this.grid) {
+      this.scene.remove(this.grid);
+      this.grid.geometry.dispose();
+    }
+    const size = this.box.getSize(new THREE.Vector3());
+    const extent = Math.ceil(Math.max(size.x, size.y, size.z) * 1.4 / 10) * 10;
+    this.grid = new THREE.GridHelper(extent, extent / 10, 0x16202b, 0x0f161e);
+    this.grid.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), ANTERIOR);
+    const c = this.box.getCenter(new THREE.Vector3());
+    const back = Math.abs(size.dot(new THREE.Vector3(Math.abs(ANTERIOR.x), Math.abs(ANTERIOR.y), Math.abs(ANTERIOR.z)))) / 2;
+    this.grid.position.copy(c).addScaledVector(ANTERIOR, -back - 5);
+    this.scene.add(this.grid);
+
+    // the instrument is drawn at least 1/300 of the scene's size so that it stays visible
+    const diag = this.box.getSize(new THREE.Vector3()).length();
+    this.radius = Math.max(0.45, diag / 300, (scene.instrument_radius || 0) * MM);
+    this.fit();
+  }
+
+  /** Updates instrument and contacts from a decoded state frame; `maxForce` [N] is the top of
+   *  the colour scale. */
+  setState(s, maxForce) {
+    const n = s.nNodes;
+    this.tube.update(s.x, n, this.radius);
+    if (n > 0) {
+      const k = 3 * (n - 1);
+      this.tip.position.set(s.x[k] * MM, s.x[k + 1] * MM, s.x[k + 2] * MM);
+      this.tip.scale.setScalar(this.radius * 1.6);
+      this.tip.visible = true;
+    } else {
+      this.tip.visible = false;
+    }
+
+    // contact spheres: size and colour grow with the force
+    let count = 0;
+    let best = -1;
+    let bestF = 0;
+    const { m, c, v } = this.tmp;
+    for (let i = 0; i < n && count < MAX_CONTACTS; ++i) {
+      const f = s.contactForce[i];
+      if (!(f > 0)) continue;
+      v.set(s.x[3 * i] * MM, s.x[3 * i + 1] * MM, s.x[3 * i + 2] * MM);
+      const u = Math.min(1, f / maxForce);
+      m.makeScale(1, 1, 1).setPosition(v);
+      const r = this.radius * (1.8 + 1.6 * u);
+      m.scale(new THREE.Vector3(r, r, r));
+      this.contacts.setMatrixAt(count, m);
+      const [cr, cg, cb] = forceColor(f, maxForce);
+      c.setRGB(cr / 255, cg / 255, cb / 255, THREE.SRGBColorSpace);
+      this.contacts.setColorAt(count, c);
+      if (f > bestF) {
+        bestF = f;
+        best = i;
+      }
+      ++count;
+    }
+    this.contacts.count = count;
+    this.contacts.instanceMatrix.needsUpdate = true;
+    if (this.contacts.instanceColor) this.contacts.instanceColor.needsUpdate = true;
+    this.maxLabelPos = best >= 0 ? new THREE.Vector3(s.x[3 * best] * MM, s.x[3 * best + 1] * MM, s.x[3 * best + 2] * MM) : null;
+    this.maxLabelText = best >= 0 ? `${bestF.toFixed(3)} N` : '';
+    if (this.follow && this.tip.visible) this.controls.target.lerp(this.tip.position, 0.15);
+  }
+
+  render() {
+    this.controls.update();
+    this.renderer.render(this.scene, this.camera);
+    // label of the strongest contact, projected to the canvas
+    if (this.maxLabelPos) {
+      const p = this.maxLabelPos.clone().project(this.camera);
+      const w = this.host.clientWidth;
+      const h = this.host.clientHeight;
+      this.label.hidden = p.z > 1;
+      this.label.style.transform = `translate(${((p.x + 1) / 2) * w + 12}px, ${((1 - p.y) / 2) * h - 12}px)`;
+      this.label.textContent = this.maxLabelText;
+    } else {
+      this.label.hidden = true;
+    }
+  }
+}
