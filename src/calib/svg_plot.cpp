@@ -100,13 +100,13 @@ std::string svg_line_plot(const PlotSpec& spec) {
   if (x_hi <= x_lo) x_hi = x_lo + 1.0;
   if (y_hi <= y_lo) y_hi = y_lo + (y_lo == 0.0 ? 1.0 : std::abs(y_lo) * 0.1);
   // y axis: round outward to ticks, a little headroom
-  const std::vector<double> yt0 = nice_ticks(y_lo, y_hi, 5);
+  const std::vector<double> yt0 = nice_ticks(y_lo, y_hi, 6);
   const double ystep = yt0.size() > 1 ? yt0[1] - yt0[0] : (y_hi - y_lo);
   y_lo = std::floor(y_lo / ystep + 1e-9) * ystep;
   y_hi = std::ceil(y_hi / ystep - 1e-9) * ystep;
   if (y_hi <= y_lo) y_hi = y_lo + ystep;
   const std::vector<double> xt = nice_ticks(x_lo, x_hi, 8);
-  const std::vector<double> yt = nice_ticks(y_lo, y_hi, 5);
+  const std::vector<double> yt = nice_ticks(y_lo, y_hi, 6);
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : (x_hi - x_lo);
 
   auto X = [&](double x) { return left + (x - x_lo) / (x_hi - x_lo) * pw; };
@@ -156,7 +156,9 @@ std::string svg_line_plot(const PlotSpec& spec) {
   const std::string clip_id = "clip-" + (spec.id.empty() ? std::string("plot") : spec.id);
   o += "<clipPath id=\"" + clip_id + "\"><rect x=\"" + px(left) + "\" y=\"" + px(top) +
        "\" width=\"" + px(pw) + "\" height=\"" + px(ph) + "\"/></clipPath>\n";
-  for (const PlotSeries& s : spec.series) {
+  // drawn in reverse order, so the first series (the reference) lies on top of the others
+  for (auto sit = spec.series.rbegin(); sit != spec.series.rend(); ++sit) {
+    const PlotSeries& s = *sit;
     const std::size_t n = std::min(s.x.size(), s.y.size());
     std::string d;
     bool pen_down = false;

@@ -6,7 +6,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "angioforce/io/scenario.hpp"
 
@@ -86,80 +85,6 @@ json weights_to_json(const CalibResult& r, const Provenance& p) {
                            {"n_nodes", p.n_nodes},
                            {"dt_s", p.dt}};
   return doc;
-}
-
-FusionWeights weights_from_json(const json& doc, const std::string& name) {
-  // shape: an object with "weights" and "used" objects keyed by component name
-  if (!doc.is_object()) throw InputError(name + ": expected a JSON object");
-  if (doc.contains("format") && doc["format"] != kWeightsFormat)
-    throw InputError(name + ": format = " + doc["format"].dump() + " must be \"" + kWeightsFormat +
-                     "\"");
-  for (const char* key : {"weights", "used"})
-    if (!doc.contains(key) || !doc[key].is_object())
-      throw InputError(name + ": missing object \"" + key + "\"");
-  auto index_of = [&](const std::string& comp, const char* key) {
-    for (int i = 0; i < kNumComponents; ++i)
-      if (comp == component_name(i)) return i;
-    throw InputError(name + ": " + key + "." + comp +
-                     ": unknown component (known: collision, friction, blood, viscous)");
-  };
-  std::array<double, kNumComponents> w{};
-  std::array<bool, kNumComponents> used{};
-  for (const auto& [comp, v] : doc["used"].items()) {
-    if (!v.is_boolean())
-      throw InputError(name + ": used." + comp + " = " + v.dump() + " must be true or false");
-    used[index_of(comp, "used")] = v.get<bool>();
-  }
-  for (const auto& [comp, v] : doc["weights"].items()) {
-    const int i = index_of(comp, "weights");
-    if (!v.is_number())
-      throw InputError(name + ": weights." + comp + " = " + v.dump() + " must be a number");
-    w[i] = v.get<double>();
-  }
-  for (int i = 0; i < kNumComponents; ++i)
-    if (used[i] && !doc["weights"].contains(component_name(i)))
-      throw InputError(name + ": weights." + component_name(i) + " missing for a used component");
-
-  // sum to one, finite, >= 0 (eq. 13)
-  FusionWeights out;
-  try {
-    out = weights_given(w, used);
-  } catch (const std::invalid_argument& e) {
-    throw InputError(name + ": " + e.what());
-  }
-  if (doc.contains("sigma2_min_N2") && doc["sigma2_min_N2"].is_number())
-    out.sigma2_min = doc["sigma2_min_N2"].get<double>();
-  out.source = name;
-  return out;
-}
-
-FusionWeights read_weights_json(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open: " + std::strerror(errno));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    // line and column of the parser's byte position
-    const std::size_t pos = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, text.size());
-    std::size_t line = 1, col = 1;
-    for (std::size_t k = 0; k < pos; ++k) {
-      if (text[k] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    std::string what = e.what();
-    const auto colon = what.rfind(": ");
-    if (colon != std::string::npos) what = what.substr(colon + 2);
-    throw InputError(path + ":" + std::to_string(line) + ":" + std::to_string(col) + ": " + what);
-  }
-  return weights_from_json(doc, path);
 }
 
 void write_file_atomic(const std::string& path, const std::string& text) {

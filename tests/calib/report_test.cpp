@@ -119,46 +119,12 @@ TEST(WeightsJson, RoundTripsThroughTheReader) {
   const CalibResult r = calibrate(traces);
   const std::string path = std::string(AF_BINARY_DIR) + "/test-calib-roundtrip.json";
   write_file_atomic(path, weights_to_json(r, Provenance{}).dump(2));
-  const FusionWeights w = read_weights_json(path);
+  // read back with the reader simulate and the live loop use (io)
+  const FusionWeights w = load_weights_json(path);
   EXPECT_EQ(w.w, r.weights.w);
   EXPECT_EQ(w.used, r.weights.used);
   EXPECT_EQ(*w.sigma2_min, *r.weights.sigma2_min);
   EXPECT_EQ(w.source, path);
-}
-
-std::string read_error(const std::string& text) {
-  const std::string path = std::string(AF_BINARY_DIR) + "/test-calib-bad.json";
-  write_file_atomic(path, text);
-  try {
-    read_weights_json(path);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
-
-TEST(WeightsJson, BadFilesGiveClearErrors) {
-  EXPECT_NE(read_error("{\n  \"weights\": {,\n}").find("test-calib-bad.json:2:"),
-            std::string::npos);
-  EXPECT_NE(read_error("{\"used\": {\"collision\": true}}").find("missing object \"weights\""),
-            std::string::npos);
-  EXPECT_NE(read_error(R"({"weights": {"collision": 0.5, "friction": 0.2},
-                          "used": {"collision": true, "friction": true}})")
-                .find("sum to 0.7"),
-            std::string::npos);
-  EXPECT_NE(read_error(R"({"weights": {"colision": 1}, "used": {"collision": true}})")
-                .find("weights.colision: unknown component"),
-            std::string::npos);
-  EXPECT_NE(read_error(R"({"weights": {"collision": "1"}, "used": {"collision": true}})")
-                .find("must be a number"),
-            std::string::npos);
-  try {
-    read_weights_json("/nonexistent/weights.json");
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/weights.json: cannot open"),
-              std::string::npos);
-  }
 }
 
 TEST(SvgPlot, NiceTicksAreOneTwoFiveSteps) {

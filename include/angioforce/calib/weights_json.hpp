@@ -7,7 +7,6 @@
 #include <vector>
 
 #include "angioforce/calib/calibrate.hpp"
-#include "angioforce/fusion/fusion.hpp"
 
 namespace af::calib {
 
@@ -30,15 +29,8 @@ constexpr int kWeightsVersion = 1;
 /// The weights.json document of a calibration.
 nlohmann::json weights_to_json(const CalibResult& result, const Provenance& provenance);
 
-/// Fusion weights from a weights.json document (`name` prefixes messages). Reads "weights" and
-/// "used" (component name -> number / bool; missing components are unused) and
-/// "sigma2_min_N2" when present; checks them with weights_given (finite, >= 0, sum 1). Throws
-/// InputError naming the key.
-FusionWeights weights_from_json(const nlohmann::json& doc, const std::string& name);
-
-/// Reads and parses a weights.json file. Throws InputError naming file, line and column for
-/// malformed JSON and the key for bad content. `source` of the result is the path.
-FusionWeights read_weights_json(const std::string& path);
+/// weights.json is read back by af::load_weights_json (io/scenario.hpp, owned by io): one
+/// reader for simulate, the live loop and the tests here.
 
 /// Writes `text` to `path` atomically (path.tmp, then rename). Throws InputError.
 void write_file_atomic(const std::string& path, const std::string& text);

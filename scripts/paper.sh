@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The paper's experiment (issue 4 part 5; docs/calibration.md "The paper's experiment"):
+# MuJoCo reference traces of the `bend` scenario for three trajectories, calibration of the
+# fusion weights on the constant-speed push (the paper's run, wall contact ~6-18 s), validation
+# on a different speed and on a push-pull, and the report.
+#
+#   scripts/paper.sh [extra calibrate/reference options, e.g. --set instrument.n_nodes=100]
+#
+# Environment: BIN (default build/bin/angioforce), OUT (default out/paper).
+# Writes $OUT/ref-*.csv, $OUT/weights.json and $OUT/report/index.html.
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+BIN=${BIN:-build/bin/angioforce}
+OUT=${OUT:-out/paper}
+TRAJ=scenarios/trajectories
+SCENARIO=bend
+TRAIN=bend-constant-4mm_s
+TESTS=(bend-constant-6mm_s bend-push-pull)
+
+if [[ ! -x "$BIN" ]]; then
+  echo "paper.sh: error: $BIN not found; build first (make build)" >&2
+  exit 1
+fi
+if ! "$BIN" reference --help >/dev/null 2>&1; then
+  echo "paper.sh: error: '$BIN reference' is not available in this build (MuJoCo reference" \
+       "engine, docs/reference-engine.md)" >&2
+  exit 1
+fi
+mkdir -p "$OUT"
+
+# reference traces from the independent engine (MuJoCo), one per trajectory
+for name in "$TRAIN" "${TESTS[@]}"; do
+  echo "== reference: $SCENARIO, $TRAJ/$name.csv"
+  "$BIN" reference --scenario "$SCENARIO" --trajectory "$TRAJ/$name.csv" \
+    --out "$OUT/ref-$name.csv" "$@"
+done
+
+# calibrate on the constant-speed push, validate on the other two
+test_list=""
+for name in "${TESTS[@]}"; do test_list+="${test_list:+,}$OUT/ref-$name.csv"; done
+echo "== calibrate: train $OUT/ref-$TRAIN.csv, test $test_list"
+"$BIN" calibrate --scenario "$SCENARIO" --train "$OUT/ref-$TRAIN.csv" --test "$test_list" \
+  --out "$OUT/weights.json" --report "$OUT/report" "$@"
+echo "== report: $OUT/report/index.html"
