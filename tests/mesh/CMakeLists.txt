@@ -13,3 +13,10 @@ target_compile_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefin
 target_link_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefined)
 
 af_test(mesh_lumen_test SOURCES mesh_lumen_test.cpp DEPS af_mesh)
+
+# the engine on CT anatomy: needs the lead's af_sim library (a placeholder INTERFACE target
+# until it has sources)
+get_target_property(af_sim_type af_sim TYPE)
+if(af_sim_type STREQUAL "STATIC_LIBRARY")
+  af_test(mesh_engine_test SOURCES engine_test.cpp DEPS af_mesh af_sim)
+endif()
