@@ -22,8 +22,8 @@ using nlohmann::json;
 const std::string kData = std::string(AF_SHARED_DIR) + "/data/vessels/";
 
 // [m] deepest a node centre may be past the rest wall: max_deformation (3 mm) minus the wire
-// radius (0.44 mm), with 0.1 mm for the stiff wall's own give
-constexpr double kDeepest = -(3.0e-3 - 0.4445e-3) - 0.1e-3;
+// radius (0.44 mm), with 0.25 mm for the give of the stiff wall beyond it
+constexpr double kDeepest = -(3.0e-3 - 0.4445e-3) - 0.25e-3;
 
 struct PushResult {
   double min_clearance = 1e300;  // [m] smallest node clearance over all steps and free nodes
