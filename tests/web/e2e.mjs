@@ -183,7 +183,7 @@ try {
 
   // page load and live stream
   await page.goto(base, { waitUntil: 'load' });
-  await page.waitForFunction(() => window.__af && window.__af.connected && window.__af.stateFrames > 20, null, { timeout: 20000 });
+  await page.waitForFunction(() => window.__af && window.__af.connected && window.__af.stateFrames > 20, null, { timeout: 60000 });
   await sleep(1500);
   check(true, 'page loaded and receives the state stream');
   await page.screenshot({ path: path.join(out, 'page-start.png') });
@@ -224,7 +224,7 @@ try {
 
   // stop: the report with its metrics
   await page.locator('#btn-stop').click();
-  await page.locator('#report').waitFor({ state: 'visible', timeout: 10000 });
+  await page.locator('#report').waitFor({ state: 'visible', timeout: 20000 });
   const rows = await page.locator('#report-table tr').allTextContents();
   check(rows.length === 7 && rows[0].startsWith('Procedure time'), `report shows ${rows.length} metrics: ${rows.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
   await page.screenshot({ path: path.join(out, 'page-report.png') });
@@ -236,6 +236,7 @@ try {
   check(consoleErrors.length === 0, `no console errors${consoleErrors.length ? `: ${consoleErrors.join(' | ')}` : ''}`);
   exitCode = failures.length ? 1 : 0;
 } catch (e) {
+  failures.push(String(e.message ?? e).split('\n')[0]);
   console.log(`FAIL ${e.stack ?? e}`);
   console.log(serverLog);
 } finally {

@@ -177,15 +177,16 @@ export class Fluoro {
       cy - k * ((x - c.x) * up.x + (y - c.y) * up.y + (z - c.z) * up.z), k];
   }
 
-  // the contrast-filled vessel, redrawn only when the scene or the angles change
+  // the contrast-filled vessel, redrawn only when the scene, the angles or the field change:
+  // opaque strokes on one layer (no per-stroke filter: that costs seconds on a CPU rasteriser),
+  // then one blur while it is copied to the layer that is drawn, translucent
   buildVessel(project) {
     const { width: w, height: h } = this.canvas;
-    const c = makeCanvas(w, h);
-    const v = c.getContext('2d');
+    const sharp = makeCanvas(w, h);
+    const v = sharp.getContext('2d');
     v.lineCap = 'round';
     v.lineJoin = 'round';
-    v.filter = `blur(${Math.max(1, Math.round(1.2 * this.dpr))}px)`;
-    v.strokeStyle = 'rgba(38,40,44,0.42)';
+    v.strokeStyle = 'rgb(38,40,44)';
     for (const b of this.branches) {
       for (let i = 0; i + 1 < b.pts.length; ++i) {
         const [x0, y0, k] = project(b.pts[i].x, b.pts[i].y, b.pts[i].z);
@@ -197,7 +198,11 @@ export class Fluoro {
         v.stroke();
       }
     }
-    v.filter = 'none';
+    const c = makeCanvas(w, h);
+    const soft = c.getContext('2d');
+    soft.filter = `blur(${Math.max(1, Math.round(1.2 * this.dpr))}px)`;
+    soft.globalAlpha = 0.45;
+    soft.drawImage(sharp, 0, 0);
     this.vessel = c;
   }
 

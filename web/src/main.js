@@ -27,9 +27,11 @@ const app = {
   stateFrames: 0,
   serverErrors: 0,
   reportShown: false,
+  stopRequested: false,
   deformUntil: 0,
   lastDom: 0,
   lastPlot: 0,
+  lastRender: 0,
   retry: 500,
 };
 // read-only hooks for the end-to-end test (tests/web/e2e.mjs)
@@ -40,7 +42,16 @@ window.__af = {
   get run() { return app.run; },
   get serverErrors() { return app.serverErrors; },
   get connected() { return app.connected; },
+  get timing() { return { ...timing }; },
 };
+
+// worst duration of each part of the page [ms] (read by the browser test)
+const timing = {};
+function timed(name, f) {
+  const t0 = performance.now();
+  f();
+  timing[name] = Math.max(timing[name] ?? 0, performance.now() - t0);
+}
 
 const view3d = new Scene3D($('canvas3d'));
 const fluoro = new Fluoro($('fluoro-canvas'), $('fluoro-host'));
@@ -66,6 +77,12 @@ function connect() {
   ws.onclose = () => {
     app.connected = false;
     releaseKeys(false);
+    // after Stop, the server going away is the end of the session, not a failure
+    if (app.stopRequested && app.run !== 'stopped') {
+      app.run = 'stopped';
+      updateButtons();
+      showReport();
+    }
     setConn(app.run === 'stopped' ? 'session ended' : 'offline', app.run === 'stopped' ? 'pill-idle' : 'pill-bad');
     // reconnect while the session may still be alive
     if (app.run !== 'stopped') setTimeout(connect, app.retry);
@@ -96,8 +113,8 @@ function onText(text) {
       break;
     case 'scene':
       app.scene = m;
-      view3d.setScene(m);
-      fluoro.setScene(m);
+      timed('scene3d', () => view3d.setScene(m));
+      timed('fluoroScene', () => fluoro.setScene(m));
       plots.components.clear();
       plots.resultant.clear();
       fillScenarios();
@@ -105,7 +122,12 @@ function onText(text) {
     case 'metrics':
       app.metrics = m.metrics;
       showLiveMetrics(m.metrics);
-      if (m.run === 'stopped') showReport();
+      if (m.run === 'stopped') {
+        // the session is over (also sent when the server shuts down)
+        app.run = 'stopped';
+        updateButtons();
+        showReport();
+      }
       break;
     case 'error':
       app.serverErrors += 1;
@@ -308,7 +330,9 @@ function download(text, type, ext) {
 $('btn-start').onclick = () => send(msg.command('start'));
 $('btn-pause').onclick = () => send(msg.command('pause'));
 $('btn-reset').onclick = () => send(msg.command('reset'));
-$('btn-stop').onclick = () => send(msg.command('stop'));
+$('btn-stop').onclick = () => {
+  app.stopRequested = send(msg.command('stop'));
+};
 $('scenario').onchange = (e) => send(msg.scenario(e.target.value));
 $('report-close').onclick = () => { $('report').hidden = true; };
 $('btn-report').onclick = () => {
@@ -405,8 +429,12 @@ function frame(now) {
     plots.redraw();
     app.lastPlot = now;
   }
-  view3d.render();
-  fluoro.render();
+  // the views at most 30 times a second: smooth enough, and kind to a shared machine
+  if (now - app.lastRender > 32) {
+    timed('render3d', () => view3d.render());
+    timed('renderFluoro', () => fluoro.render());
+    app.lastRender = now;
+  }
   requestAnimationFrame(frame);
 }
 

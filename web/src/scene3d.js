@@ -27,6 +27,8 @@ export class Scene3D {
     this.controls.enableDamping = true;
     this.controls.dampingFactor = 0.12;
     this.controls.screenSpacePanning = true;
+    this.userMoved = false;  // until the user orbits, resizes re-frame the vessel
+    this.controls.addEventListener('start', () => { this.userMoved = true; });
 
     // lights: a soft sky/ground fill and a key light that moves with the camera
     this.scene.add(new THREE.HemisphereLight(0xdde8f5, 0x1a2230, 1.1));
@@ -89,14 +91,18 @@ export class Scene3D {
     this.renderer.domElement.style.height = `${h}px`;
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    if (!this.userMoved) this.fit();
   }
 
-  /** Frames the whole vessel, seen from the front and slightly from the patient's left. */
+  /** Frames the whole vessel, seen from the front and slightly from the patient's left: the
+   *  camera backs off until the bounding sphere fits the narrower of the two fields of view. */
   fit() {
     const center = this.box.getCenter(new THREE.Vector3());
-    const size = this.box.getSize(new THREE.Vector3()).length();
+    const radius = Math.max(1, this.box.getSize(new THREE.Vector3()).length() / 2);
     const dir = ANTERIOR.clone().multiplyScalar(0.9).addScaledVector(LEFT, 0.35).addScaledVector(SUPERIOR, 0.15).normalize();
-    const dist = (0.42 * size) / Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    const vfov = THREE.MathUtils.degToRad(this.camera.fov);
+    const hfov = 2 * Math.atan(Math.tan(vfov / 2) * this.camera.aspect);
+    const dist = (0.8 * radius) / Math.sin(Math.min(vfov, hfov) / 2);
     this.camera.position.copy(center).addScaledVector(dir, dist);
     this.camera.near = Math.max(0.1, dist / 200);
     this.camera.far = dist * 20;
