@@ -1,12 +1,15 @@
 // Time per simulated second of the paper's bend experiment (catheter pushed at 4 mm/s for 24 s
 // through the `bend` phantom): our engine (af::step) against the MuJoCo reference, same node
 // count (our n_nodes = segments + 1 over the same length, so the same spacing) and the same dt,
-// in one run; main prints the ratio. `--duration=S` shortens the experiment.
+// in one run; main prints the ratio. Times are the benchmark thread's CPU time. `--duration=S`
+// shortens the experiment.
 #include <benchmark/benchmark.h>
 
-#include <chrono>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <memory>
 #include <string>
@@ -18,9 +21,17 @@
 
 namespace {
 
-double g_duration = 24.0;                // [s] simulated
-constexpr double kSpeed = 0.004;         // [m/s] the bend scenario's push
-std::map<int, double> g_ours, g_mujoco;  // segments -> wall seconds per simulated second
+// [s] CPU time of this thread: the dev machine is shared, so wall time would count other jobs
+double thread_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double g_duration = 24.0;         // [s] simulated
+constexpr double kSpeed = 0.004;  // [m/s] the bend scenario's push
+std::map<int, double> g_ours,
+    g_mujoco;  // segments -> CPU seconds (this thread) per simulated second
 
 // the bend experiment: the paper's catheter in the bend phantom, chain length = the largest
 // insertion + the reference's sheath margin, our rod discretized with the same spacing
@@ -47,13 +58,12 @@ void BM_Ours(benchmark::State& st) {
   for (auto _ : st) {
     af::State s = af::make_state(m);
     af::Workspace w = af::make_workspace(m);
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = thread_seconds();
     for (long i = 1; i <= n_steps; ++i)
       af::step(m, s, w, traj.at(static_cast<double>(i) * m.spec.dt));
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    st.SetIterationTime(wall);
-    g_ours[segments] = wall / g_duration;
+    const double cpu = thread_seconds() - t0;
+    st.SetIterationTime(cpu);
+    g_ours[segments] = cpu / g_duration;
     faults = s.n_faults;
     benchmark::DoNotOptimize(s.report.f_proximal);
   }
@@ -73,15 +83,14 @@ void BM_Mujoco(benchmark::State& st) {
   double max_contacts = 0;
   for (auto _ : st) {
     af::ReferenceSim sim(m, opt, kSpeed * g_duration);
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = thread_seconds();
     for (long i = 1; i <= n_steps; ++i) {
       const af::StepReport r = sim.step(traj.at(static_cast<double>(i) * m.spec.dt));
       max_contacts = std::max(max_contacts, static_cast<double>(r.contacts));
     }
-    const double wall =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    st.SetIterationTime(wall);
-    g_mujoco[segments] = wall / g_duration;
+    const double cpu = thread_seconds() - t0;
+    st.SetIterationTime(cpu);
+    g_mujoco[segments] = cpu / g_duration;
   }
   st.counters["s_per_sim_s"] = g_mujoco[segments];
   st.counters["us_per_step"] = 1e6 * g_mujoco[segments] * m.spec.dt;
@@ -101,7 +110,8 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   std::printf(
-      "\nbend experiment (%.3g s simulated, dt = 1 ms), wall seconds per simulated second:\n",
+      "\nbend experiment (%.3g s simulated, dt = 1 ms), CPU seconds (this thread) per simulated "
+      "second:\n",
       g_duration);
   for (const auto& [n, ours] : g_ours) {
     const auto it = g_mujoco.find(n);
