@@ -88,8 +88,9 @@ TEST(ReferenceModel, MeshLumenIsRejectedClearly) {
   EXPECT_THROW((void)build_mjcf(m, opt, 0.05), std::invalid_argument);
 }
 
-// Pushed through the paper's bend, the catheter stays inside the tube: no capsule centre ever
-// sinks deeper than the capped wall deformation, forces stay finite, the wall pushes back.
+// Pushed through the paper's bend, the catheter stays inside the tube: the instrument surface
+// never sinks into the wall deeper than the capped deformation (capsule centre clearance
+// >= r - max_deformation), forces stay finite and Coulomb, the wall pushes back.
 TEST(ReferenceBend, CatheterStaysInsideTheTubeThroughTheBend) {
   const Model m = bend_model("paper-catheter");
   ReferenceOptions opt;
@@ -97,9 +98,11 @@ TEST(ReferenceBend, CatheterStaysInsideTheTubeThroughTheBend) {
   const double speed = 0.03;    // [m/s]
   const double duration = 3.0;  // [s] reaches 9 cm: through the bend into the outlet
   ReferenceSim sim(m, opt, speed * duration);
-  const double tol = m.spec.forces.collision.max_deformation;
+  const double tol = m.spec.forces.collision.max_deformation - m.spec.instrument.radius;
   double worst = 1e9, max_fc = 0.0, max_fp = 0.0;
   int max_contacts = 0;
+  double fc_sliding = 0.0, ff_sliding = 0.0;
+  const double mu = m.spec.forces.friction.mu;
   const auto n = static_cast<int>(std::lround(duration / m.spec.dt));
   for (int i = 1; i <= n; ++i) {
     const double q = speed * i * m.spec.dt;
@@ -112,6 +115,12 @@ TEST(ReferenceBend, CatheterStaysInsideTheTubeThroughTheBend) {
       if ((c - m.spec.access.point).dot(m.spec.access.direction) < 0.0) continue;
       worst = std::min(worst, m.spec.lumen->query(c).clearance);
     }
+    // friction stays inside the Coulomb cone at every step
+    EXPECT_LE(r.f_friction, mu * r.f_collision * (1.0 + 1e-6) + 1e-9) << "step " << i;
+    if (i > n / 2) {
+      fc_sliding += r.f_collision;
+      ff_sliding += r.f_friction;
+    }
     max_fc = std::max(max_fc, r.f_collision);
     max_fp = std::max(max_fp, r.f_proximal);
     max_contacts = std::max(max_contacts, r.contacts);
@@ -120,6 +129,9 @@ TEST(ReferenceBend, CatheterStaysInsideTheTubeThroughTheBend) {
   EXPECT_GT(max_contacts, 0) << "the catheter never touched the bend";
   EXPECT_GT(max_fc, 0.0);
   EXPECT_GT(max_fp, 0.0) << "the wall's resistance must reach the hand";
+  // while the catheter slides along the wall, friction is Coulomb: F_f = mu F_c (paper eq. 3)
+  ASSERT_GT(fc_sliding, 0.0);
+  EXPECT_NEAR(ff_sliding / fc_sliding, mu, 0.1 * mu);
   // the tip went around the bend into the outlet
   const LumenSample tip = m.spec.lumen->query(sim.tip_position());
   const BendParams bp;
