@@ -41,9 +41,9 @@ struct FaultName {
   EmulatorFault::Kind kind;
 };
 constexpr FaultName kFaultNames[] = {
-    {"stop", EmulatorFault::Kind::kStop},        {"resume", EmulatorFault::Kind::kResume},
-    {"garbage", EmulatorFault::Kind::kGarbage},  {"drop", EmulatorFault::Kind::kDrop},
-    {"crc", EmulatorFault::Kind::kBadCrc},       {"version", EmulatorFault::Kind::kBadVersion},
+    {"stop", EmulatorFault::Kind::kStop},         {"resume", EmulatorFault::Kind::kResume},
+    {"garbage", EmulatorFault::Kind::kGarbage},   {"drop", EmulatorFault::Kind::kDrop},
+    {"crc", EmulatorFault::Kind::kBadCrc},        {"version", EmulatorFault::Kind::kBadVersion},
     {"truncate", EmulatorFault::Kind::kTruncate}, {"range", EmulatorFault::Kind::kOutOfRange},
 };
 
@@ -123,8 +123,8 @@ DeviceEmulator::DeviceEmulator(std::unique_ptr<Transport> port, EmulatorOptions 
 bool DeviceEmulator::run(const std::atomic<bool>* stop) {
   const double period = 1.0 / opt_.rate;
   const double t_first = opt_.trajectory.t.front();
-  const std::int64_t n_samples = std::max<std::int64_t>(
-      1, std::llround((opt_.trajectory.t.back() - t_first) * opt_.rate));
+  const std::int64_t n_samples =
+      std::max<std::int64_t>(1, std::llround((opt_.trajectory.t.back() - t_first) * opt_.rate));
   samples_.reserve(static_cast<std::size_t>(n_samples));
   log_.reserve(static_cast<std::size_t>(n_samples) + 1024);
 
@@ -199,11 +199,19 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
     if (now >= next_tick) {
       const double tp = static_cast<double>(j) * period;  // playback time (faults)
       // faults due at this playback time
-      while (playing && next_fault < opt_.faults.size() && opt_.faults[next_fault].t <= tp + 1e-12) {
+      while (playing && next_fault < opt_.faults.size() &&
+             opt_.faults[next_fault].t <= tp + 1e-12) {
         const EmulatorFault& f = opt_.faults[next_fault++];
         switch (f.kind) {
-          case EmulatorFault::Kind::kStop: stopped = true; connected = false; break;
-          case EmulatorFault::Kind::kResume: stopped = false; connected = false; last_hello = -1e9; break;
+          case EmulatorFault::Kind::kStop:
+            stopped = true;
+            connected = false;
+            break;
+          case EmulatorFault::Kind::kResume:
+            stopped = false;
+            connected = false;
+            last_hello = -1e9;
+            break;
           case EmulatorFault::Kind::kGarbage:
             for (int k = 0; k < f.count; ++k) {
               std::uint8_t g[64];
@@ -216,11 +224,21 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
               send(g, sizeof g);
             }
             break;
-          case EmulatorFault::Kind::kDrop: drop += f.count; break;
-          case EmulatorFault::Kind::kBadCrc: bad_crc += f.count; break;
-          case EmulatorFault::Kind::kBadVersion: bad_version += f.count; break;
-          case EmulatorFault::Kind::kTruncate: truncate += f.count; break;
-          case EmulatorFault::Kind::kOutOfRange: out_of_range += f.count; break;
+          case EmulatorFault::Kind::kDrop:
+            drop += f.count;
+            break;
+          case EmulatorFault::Kind::kBadCrc:
+            bad_crc += f.count;
+            break;
+          case EmulatorFault::Kind::kBadVersion:
+            bad_version += f.count;
+            break;
+          case EmulatorFault::Kind::kTruncate:
+            truncate += f.count;
+            break;
+          case EmulatorFault::Kind::kOutOfRange:
+            out_of_range += f.count;
+            break;
         }
       }
       if (!stopped && !connected) {
@@ -238,8 +256,8 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
                               : opt_.time_offset + tp;
         const DeviceInput in = opt_.trajectory.at(tt);
         proto::Motion m;
-        m.device_time_us = static_cast<std::uint32_t>(static_cast<std::uint64_t>(
-            std::llround((now - t0) * 1e6)));
+        m.device_time_us =
+            static_cast<std::uint32_t>(static_cast<std::uint64_t>(std::llround((now - t0) * 1e6)));
         m.insertion = in.insertion;
         m.rotation = in.rotation;
         if (out_of_range > 0) {

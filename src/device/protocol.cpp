@@ -60,12 +60,18 @@ std::uint16_t crc16(const std::uint8_t* data, std::size_t n, std::uint16_t crc) 
 
 int expected_payload_size(std::uint8_t type) noexcept {
   switch (static_cast<MsgType>(type)) {
-    case MsgType::kHello: return static_cast<int>(kHelloSize);
-    case MsgType::kHelloAck: return static_cast<int>(kHelloAckSize);
-    case MsgType::kMotion: return static_cast<int>(kMotionSize);
-    case MsgType::kForce: return static_cast<int>(kForceSize);
-    case MsgType::kHeartbeat: return 0;
-    case MsgType::kFault: return static_cast<int>(kFaultSize);
+    case MsgType::kHello:
+      return static_cast<int>(kHelloSize);
+    case MsgType::kHelloAck:
+      return static_cast<int>(kHelloAckSize);
+    case MsgType::kMotion:
+      return static_cast<int>(kMotionSize);
+    case MsgType::kForce:
+      return static_cast<int>(kForceSize);
+    case MsgType::kHeartbeat:
+      return 0;
+    case MsgType::kFault:
+      return static_cast<int>(kFaultSize);
   }
   return -1;
 }

@@ -64,12 +64,12 @@ class FdTransport final : public Transport {
 
 class SerialTransport final : public Transport {
  public:
-  SerialTransport(const std::string& path, int baud) : desc_("serial:" + path + "@" +
-                                                             std::to_string(baud)) {
+  SerialTransport(const std::string& path, int baud)
+      : desc_("serial:" + path + "@" + std::to_string(baud)) {
     auto fail = [&](const char* what) {
       char* msg = sp_last_error_message();
-      std::string text = std::string("serial port ") + path + ": " + what + ": " +
-                         (msg ? msg : "unknown error");
+      std::string text =
+          std::string("serial port ") + path + ": " + what + ": " + (msg ? msg : "unknown error");
       if (msg) sp_free_error_message(msg);
       if (port_) {
         sp_close(port_);
@@ -110,6 +110,73 @@ class SerialTransport final : public Transport {
   std::string desc_;
 };
 
+// POSIX termios serial port: for ports libserialport does not enumerate (pseudo-terminals,
+// some USB adapters); standard baud rates only.
+speed_t to_speed(int baud) {
+  switch (baud) {
+    case 9600:
+      return B9600;
+    case 19200:
+      return B19200;
+    case 38400:
+      return B38400;
+    case 57600:
+      return B57600;
+    case 115200:
+      return B115200;
+    case 230400:
+      return B230400;
+    case 460800:
+      return B460800;
+    case 500000:
+      return B500000;
+    case 921600:
+      return B921600;
+    case 1000000:
+      return B1000000;
+    case 1500000:
+      return B1500000;
+    case 2000000:
+      return B2000000;
+    case 3000000:
+      return B3000000;
+    case 4000000:
+      return B4000000;
+    default:
+      return B0;
+  }
+}
+
+std::unique_ptr<Transport> open_posix_serial(const std::string& path, int baud) {
+  const speed_t sp = to_speed(baud);
+  if (sp == B0)
+    throw std::runtime_error("serial port " + path + ": baud rate " + std::to_string(baud) +
+                             " is not a standard rate (libserialport did not find the port)");
+  const int fd = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error("serial port " + path + ": cannot open: " + errno_text());
+  if (!isatty(fd)) {
+    ::close(fd);
+    throw std::runtime_error("serial port " + path + ": not a terminal device");
+  }
+  termios tio{};
+  if (tcgetattr(fd, &tio) != 0) {
+    const std::string e = errno_text();
+    ::close(fd);
+    throw std::runtime_error("serial port " + path + ": tcgetattr: " + e);
+  }
+  cfmakeraw(&tio);
+  tio.c_cflag |= CLOCAL | CREAD;
+  tio.c_cflag &= ~static_cast<tcflag_t>(CRTSCTS | CSTOPB);
+  cfsetispeed(&tio, sp);
+  cfsetospeed(&tio, sp);
+  if (tcsetattr(fd, TCSANOW, &tio) != 0) {
+    const std::string e = errno_text();
+    ::close(fd);
+    throw std::runtime_error("serial port " + path + ": tcsetattr: " + e);
+  }
+  return std::make_unique<FdTransport>(fd, "serial:" + path + "@" + std::to_string(baud));
+}
+
 sockaddr_in resolve(const std::string& host, int port) {
   if (port < 0 || port > 65535)
     throw std::invalid_argument("udp port " + std::to_string(port) + " must be in 0..65535");
@@ -118,8 +185,7 @@ sockaddr_in resolve(const std::string& host, int port) {
   hints.ai_socktype = SOCK_DGRAM;
   addrinfo* res = nullptr;
   const int rc = getaddrinfo(host.c_str(), nullptr, &hints, &res);
-  if (rc != 0 || !res)
-    throw std::runtime_error("udp host '" + host + "': " + gai_strerror(rc));
+  if (rc != 0 || !res) throw std::runtime_error("udp host '" + host + "': " + gai_strerror(rc));
   sockaddr_in a{};
   std::memcpy(&a, res->ai_addr, sizeof a);
   freeaddrinfo(res);
@@ -158,8 +224,8 @@ class UdpTransport final : public Transport {
     while (got < cap) {
       sockaddr_in from{};
       socklen_t fl = sizeof from;
-      const ssize_t r = ::recvfrom(fd_, buf + got, cap - got, 0,
-                                   reinterpret_cast<sockaddr*>(&from), &fl);
+      const ssize_t r =
+          ::recvfrom(fd_, buf + got, cap - got, 0, reinterpret_cast<sockaddr*>(&from), &fl);
       if (r < 0) break;  // EAGAIN, or ECONNREFUSED from an ICMP while the peer is down
       if (server_) {
         peer_ = from;
@@ -211,8 +277,15 @@ int parse_int(const std::string& s, const std::string& spec, const char* what) {
 }  // namespace
 
 std::unique_ptr<Transport> open_serial(const std::string& path, int baud) {
-  if (baud <= 0) throw std::invalid_argument("serial baud rate " + std::to_string(baud) + " must be > 0");
-  return std::make_unique<SerialTransport>(path, baud);
+  if (baud <= 0)
+    throw std::invalid_argument("serial baud rate " + std::to_string(baud) + " must be > 0");
+  // libserialport first; a port it does not enumerate (a pty) through termios
+  sp_port* probe = nullptr;
+  if (sp_get_port_by_name(path.c_str(), &probe) == SP_OK) {
+    sp_free_port(probe);
+    return std::make_unique<SerialTransport>(path, baud);
+  }
+  return open_posix_serial(path, baud);
 }
 
 std::unique_ptr<Transport> open_udp_client(const std::string& host, int port) {
@@ -279,8 +352,7 @@ std::unique_ptr<Transport> open_device_transport(const std::string& spec) {
     const auto colon = rest.rfind(':');
     if (colon == std::string::npos || colon == 0)
       throw std::invalid_argument("device '" + spec + "': expected udp:<host>:<port>");
-    return open_udp_client(rest.substr(0, colon),
-                           parse_int(rest.substr(colon + 1), spec, "port"));
+    return open_udp_client(rest.substr(0, colon), parse_int(rest.substr(colon + 1), spec, "port"));
   }
   throw std::invalid_argument("device '" + spec +
                               "': expected virtual, serial:<path>[@baud] or udp:<host>:<port>");

@@ -1,3 +1,4 @@
-# owned by the runtime module; replaced by af_module(...) once it has sources
-add_library(af_runtime INTERFACE)
-target_include_directories(af_runtime INTERFACE ${PROJECT_SOURCE_DIR}/include)
+# Runtime: the haptic session (loop, safety, snapshot, commands), the recorder and replay.
+# docs/runtime.md.
+af_module(runtime SOURCES safety.cpp telemetry.cpp scene.cpp recording.cpp replay.cpp session.cpp
+          DEPS af_device af_io af_sim ZLIB::ZLIB Threads::Threads)

@@ -41,8 +41,8 @@ std::vector<EmulatorFault> parse_faults(const std::string& spec);
 proto::Hello default_emulator_caps();
 
 struct EmulatorOptions {
-  Trajectory trajectory;            ///< played from the first handshake on
-  double rate = 1000.0;             ///< [Hz] motion sample rate
+  Trajectory trajectory;  ///< played from the first handshake on
+  double rate = 1000.0;   ///< [Hz] motion sample rate
   /// Playback tick j (0, 1, ...) sends the trajectory at t.front() + (j + 1) / rate, and there
   /// are round((t.back() - t.front()) rate) ticks: exactly the inputs af::simulate feeds to
   /// af::step at dt = 1 / rate, so a host that steps once per sample reproduces simulate.
@@ -50,29 +50,29 @@ struct EmulatorOptions {
   double time_offset = std::numeric_limits<double>::quiet_NaN();
   proto::Hello caps = default_emulator_caps();
   std::vector<EmulatorFault> faults;
-  double hello_interval = 0.1;      ///< [s] between hellos while not acknowledged
-  double tail = 0.2;                ///< [s] to keep listening after the last sample
-  double connect_timeout = 10.0;    ///< [s] give up when no host answers the first hello
+  double hello_interval = 0.1;    ///< [s] between hellos while not acknowledged
+  double tail = 0.2;              ///< [s] to keep listening after the last sample
+  double connect_timeout = 10.0;  ///< [s] give up when no host answers the first hello
 };
 
 /// One force command as the emulator received it.
 struct ForceLogEntry {
-  double t = 0.0;                   ///< [s] emulator clock since run() started
+  double t = 0.0;  ///< [s] emulator clock since run() started
   std::uint16_t answered_sequence = 0;
-  std::int64_t sample_index = -1;   ///< playback tick of the answered sample, -1 if unknown
-  double force = 0.0;               ///< [N]
-  double torque = 0.0;              ///< [N m]
+  std::int64_t sample_index = -1;  ///< playback tick of the answered sample, -1 if unknown
+  double force = 0.0;              ///< [N]
+  double torque = 0.0;             ///< [N m]
   std::uint8_t flags = 0;
   /// [s] from writing the answered motion sample to reading this command (NaN if unknown)
   double latency = 0.0;
 };
 
 struct EmulatorStats {
-  std::uint64_t samples_sent = 0;   ///< well-formed motion frames written
-  std::uint64_t samples_faulted = 0;///< motion frames dropped or damaged on purpose
+  std::uint64_t samples_sent = 0;     ///< well-formed motion frames written
+  std::uint64_t samples_faulted = 0;  ///< motion frames dropped or damaged on purpose
   std::uint64_t hellos_sent = 0;
-  std::uint64_t handshakes = 0;     ///< hello-acks received
-  std::uint64_t need_hello = 0;     ///< "send hello" faults received
+  std::uint64_t handshakes = 0;  ///< hello-acks received
+  std::uint64_t need_hello = 0;  ///< "send hello" faults received
   std::uint64_t forces_received = 0;
   std::uint64_t heartbeats_received = 0;
   proto::DecoderStats decoder;
@@ -99,8 +99,8 @@ class DeviceEmulator {
   EmulatorStats stats_;
 };
 
-/// Writes the force log as CSV "t,answered_sequence,sample_index,force,torque,flags,latency" (atomically:
-/// temp file + rename). Throws std::runtime_error naming the file.
+/// Writes the force log as CSV "t,answered_sequence,sample_index,force,torque,flags,latency"
+/// (atomically: temp file + rename). Throws std::runtime_error naming the file.
 void write_force_log_csv(const std::string& path, const std::vector<ForceLogEntry>& log);
 
 }  // namespace af

@@ -13,24 +13,24 @@
 namespace af {
 
 struct LinkConfig {
-  double watchdog = 0.050;            ///< [s] no motion sample for this long -> link lost
-  double heartbeat_interval = 0.020;  ///< [s] heartbeat when nothing else was sent this long
-  double need_hello_interval = 0.020; ///< [s] rate limit of "send hello" faults
-  std::uint32_t rate_hz = 1000;       ///< [Hz] announced in the hello-ack
+  double watchdog = 0.050;             ///< [s] no motion sample for this long -> link lost
+  double heartbeat_interval = 0.020;   ///< [s] heartbeat when nothing else was sent this long
+  double need_hello_interval = 0.020;  ///< [s] rate limit of "send hello" faults
+  std::uint32_t rate_hz = 1000;        ///< [Hz] announced in the hello-ack
 };
 
 /// Counters of the link; written by the haptic thread only.
 struct LinkStats {
   proto::DecoderStats decoder;
   std::uint64_t motion_accepted = 0;
-  std::uint64_t out_of_range = 0;     ///< motion outside the declared range: rejected
-  std::uint64_t bad_payload = 0;      ///< right size but not finite / inconsistent: rejected
-  std::uint64_t not_connected = 0;    ///< motion before a handshake: ignored
-  std::uint64_t sequence_gaps = 0;    ///< frames the device sent that never arrived
+  std::uint64_t out_of_range = 0;   ///< motion outside the declared range: rejected
+  std::uint64_t bad_payload = 0;    ///< right size but not finite / inconsistent: rejected
+  std::uint64_t not_connected = 0;  ///< motion before a handshake: ignored
+  std::uint64_t sequence_gaps = 0;  ///< frames the device sent that never arrived
   std::uint64_t handshakes = 0;
   std::uint64_t watchdog_trips = 0;
   std::uint64_t faults_received = 0;
-  std::uint64_t tx_failed = 0;        ///< frames the transport could not take
+  std::uint64_t tx_failed = 0;  ///< frames the transport could not take
   std::uint64_t forces_sent = 0;
   std::uint16_t last_fault_code = 0;
   /// frames dropped as malformed or rejected (decoder drops + bad payload + out of range)

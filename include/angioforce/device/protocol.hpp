@@ -16,7 +16,7 @@ namespace af::proto {
 constexpr std::uint8_t kSync0 = 0xA5;
 constexpr std::uint8_t kSync1 = 0x5A;
 constexpr std::uint8_t kVersion = 1;
-constexpr std::size_t kHeaderSize = 8;    ///< sync(2) version type length(2) sequence(2)
+constexpr std::size_t kHeaderSize = 8;  ///< sync(2) version type length(2) sequence(2)
 constexpr std::size_t kCrcSize = 2;
 constexpr std::size_t kMaxPayload = 128;  ///< longer declared lengths are rejected
 constexpr std::size_t kMaxFrame = kHeaderSize + kMaxPayload + kCrcSize;
@@ -65,7 +65,7 @@ enum ForceFlag : std::uint8_t {
   kForceLinkLost = 1u << 0,  ///< the host's watchdog tripped; the value is ramping to zero
   kForceClamped = 1u << 1,   ///< clamped to the device's declared maxima
   kForceSlewLimited = 1u << 2,
-  kForceFault = 1u << 3,     ///< the engine produced a non-finite value; 0 was sent instead
+  kForceFault = 1u << 3,  ///< the engine produced a non-finite value; 0 was sent instead
 };
 
 /// Force command to the device.
@@ -79,7 +79,7 @@ constexpr std::size_t kForceSize = 2 + 8 + 8 + 1;  // 19
 
 enum class FaultCode : std::uint16_t {
   kNone = 0,
-  kNeedHello = 1,      ///< host -> device: not connected, start the handshake
+  kNeedHello = 1,  ///< host -> device: not connected, start the handshake
   kOverTemperature = 2,
   kEmergencyStop = 3,
   kEncoderError = 4,
@@ -93,8 +93,7 @@ constexpr std::size_t kFaultSize = 4;
 
 /// CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, xorout 0.
 /// check value: crc16("123456789") == 0x29B1.
-std::uint16_t crc16(const std::uint8_t* data, std::size_t n,
-                    std::uint16_t crc = 0xFFFF) noexcept;
+std::uint16_t crc16(const std::uint8_t* data, std::size_t n, std::uint16_t crc = 0xFFFF) noexcept;
 
 /// Writes one frame into `out` (capacity >= kMaxFrame); returns its size, 0 when the payload is
 /// longer than kMaxPayload.

@@ -27,6 +27,8 @@ class Transport {
 };
 
 /// Opens a serial port with libserialport: 8 data bits, no parity, 1 stop bit, no flow control.
+/// A port libserialport does not enumerate (a pseudo-terminal) is opened with POSIX termios
+/// instead (standard baud rates only).
 std::unique_ptr<Transport> open_serial(const std::string& path, int baud = 921600);
 
 /// UDP client (the host side): sends to host:port from an ephemeral local port and accepts

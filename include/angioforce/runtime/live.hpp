@@ -31,6 +31,9 @@ struct LoopTelemetry {
   double compute_p50 = 0, compute_p99 = 0, compute_p999 = 0, compute_max = 0;
   std::uint64_t ticks = 0;
   std::uint64_t overruns = 0;
+  /// |period - nominal period| percentiles [s] (added by the runtime; jitter of the loop)
+  double period_error_p99 = 0, period_error_p999 = 0, period_error_max = 0;
+  double nominal_period = 0;  ///< [s] 1 / rate
 };
 
 /// State of the session at one tick; trivially copyable, fixed size.

@@ -8,11 +8,11 @@
 namespace af {
 
 struct SafetyLimits {
-  double max_force = 5.0;        ///< [N] |axial force| never exceeds this (and the device's max)
-  double max_torque = 0.05;      ///< [N m]
-  double force_slew = 200.0;     ///< [N/s] largest change of the force command per second
-  double torque_slew = 2.0;      ///< [N m/s]
-  double ramp_down_time = 0.005; ///< [s] from full scale to zero when the link is lost
+  double max_force = 5.0;         ///< [N] |axial force| never exceeds this (and the device's max)
+  double max_torque = 0.05;       ///< [N m]
+  double force_slew = 200.0;      ///< [N/s] largest change of the force command per second
+  double torque_slew = 2.0;       ///< [N m/s]
+  double ramp_down_time = 0.005;  ///< [s] from full scale to zero when the link is lost
 };
 
 /// Result flags (the protocol's ForceFlag bits).

@@ -42,22 +42,24 @@ struct SessionOptions {
   std::string weights_source;            ///< file the weights came from (for the recording)
   /// "virtual", "serial:<path>[@baud]" or "udp:<host>:<port>"
   std::string device = "virtual";
-  double rate = 1000.0;                  ///< [Hz] haptic rate; the scenario's dt becomes 1/rate
-  double duration = 0.0;                 ///< [s] of session time; 0 = until stopped
+  double rate = 1000.0;   ///< [Hz] haptic rate; the scenario's dt becomes 1/rate
+  double duration = 0.0;  ///< [s] of session time; 0 = until stopped
   /// virtual device: play this trajectory; without one, the keys (UiCommand::kKeys) drive it
   std::optional<Trajectory> trajectory;
-  double key_speed = 0.020;              ///< [m/s] push/pull speed of the keys
-  double key_rotation_speed = 1.0;       ///< [rad/s]
-  std::string record_path;               ///< .afrec to write; empty: no recording
-  double force_threshold = 0.5;          ///< [N] |f_proximal| warning and metric threshold
+  double key_speed = 0.020;         ///< [m/s] push/pull speed of the keys
+  double key_rotation_speed = 1.0;  ///< [rad/s]
+  std::string record_path;          ///< .afrec to write; empty: no recording
+  double force_threshold = 0.5;     ///< [N] |f_proximal| warning and metric threshold
   FeedbackForce feedback = FeedbackForce::kFused;
-  SafetyLimits safety;                   ///< clamps are min(these, the device's declared maxima)
-  bool realtime = true;                  ///< try SCHED_FIFO (warns through `log` when refused)
+  SafetyLimits safety;   ///< clamps are min(these, the device's declared maxima)
+  bool realtime = true;  ///< try SCHED_FIFO (warns through `log` when refused)
   bool start_paused = false;
   /// where the library's messages go (any thread); empty: dropped
   std::function<void(LogLevel, const std::string&)> log;
-  /// device mode: one engine step per received motion sample (see docs/runtime.md)
-  double watchdog = 0.050;               ///< [s]
+  double watchdog = 0.050;  ///< [s] device link watchdog
+  /// called on the haptic thread with true just before its first tick and with false after its
+  /// last (tests use it to count allocations on that thread); empty: not called
+  std::function<void(bool entering)> haptic_thread_hook;
 };
 
 /// Implements LiveSession. Construct (loads, builds, opens the device; throws with a one-line

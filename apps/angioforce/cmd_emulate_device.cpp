@@ -1,0 +1,105 @@
+// `angioforce emulate-device`: a master device in software (docs/protocol.md).
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <stdexcept>
+
+#include "angioforce/device/emulator.hpp"
+#include "angioforce/io/scenario.hpp"
+#include "commands.hpp"
+
+namespace af::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};  // set by SIGINT/SIGTERM
+extern "C" void on_emu_signal(int) { g_stop.store(true); }
+
+struct EmuArgs {
+  std::string port = "pty";
+  std::string trajectory;
+  std::string log;
+  std::string faults;
+  double rate = 1000.0;
+  double speed = 0.01;
+  double duration = 5.0;
+  double max_force = 10.0;
+  double max_torque = 0.1;
+  double tail = 0.2;
+};
+
+void emulate(const EmuArgs& a) {
+  EmulatorOptions o;
+  o.rate = a.rate;
+  o.tail = a.tail;
+  o.caps.max_force = a.max_force;
+  o.caps.max_torque = a.max_torque;
+  o.faults = parse_faults(a.faults);
+  if (!a.trajectory.empty())
+    o.trajectory = load_trajectory_csv(a.trajectory);
+  else
+    o.trajectory = make_constant_speed(a.speed, a.duration);
+
+  // the port: our own pseudo-terminal, an existing tty, or UDP
+  std::unique_ptr<Transport> port;
+  if (a.port == "pty") {
+    std::string slave;
+    port = open_pty_master(slave);
+    std::printf("%s\n", slave.c_str());  // stdout: just the path, for scripts
+    std::fflush(stdout);
+    spdlog::info("emulated device on {}: run `angioforce run --device serial:{}`", slave, slave);
+  } else if (a.port.rfind("udp:", 0) == 0) {
+    const std::string rest = a.port.substr(4);
+    const auto colon = rest.rfind(':');
+    if (colon == std::string::npos)
+      throw std::invalid_argument("--port '" + a.port + "': expected udp:<host>:<port>");
+    port = open_udp_server(rest.substr(0, colon), std::stoi(rest.substr(colon + 1)));
+    spdlog::info("emulated device on {}: run `angioforce run --device {}`", a.port, a.port);
+  } else {
+    port = open_serial(a.port);
+  }
+
+  DeviceEmulator emu(std::move(port), o);
+  std::signal(SIGINT, on_emu_signal);
+  std::signal(SIGTERM, on_emu_signal);
+  const bool ok = emu.run(&g_stop);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  const EmulatorStats& s = emu.stats();
+  if (!a.log.empty()) write_force_log_csv(a.log, emu.force_log());
+  spdlog::info(
+      "emulator: {} samples sent, {} faulted on purpose, {} handshakes, {} force "
+      "commands received, {} need-hello, {} frames the host sent were dropped",
+      s.samples_sent, s.samples_faulted, s.handshakes, s.forces_received, s.need_hello,
+      s.decoder.frames_dropped());
+  if (!ok) throw std::runtime_error("no host answered the device's hello on " + a.port);
+}
+
+}  // namespace
+
+void register_emulate_device(CLI::App& app) {
+  auto a = std::make_shared<EmuArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "emulate-device", "play a trajectory as a master device would (protocol, handshake, faults)");
+  cmd->add_option("--port", a->port, "pty (create a pseudo-terminal) | /dev/pts/N | udp:host:port")
+      ->capture_default_str();
+  cmd->add_option("--trajectory", a->trajectory,
+                  "CSV t,insertion,rotation (default: constant push at --speed for --duration)");
+  cmd->add_option("--log", a->log, "write the received force commands to this CSV");
+  cmd->add_option("--fault", a->faults,
+                  "faults at playback times: stop@2.0,resume@2.5,garbage@3.0,drop@3.2:10,"
+                  "crc@t,version@t,truncate@t,range@t");
+  cmd->add_option("--rate", a->rate, "motion sample rate [Hz]")->capture_default_str();
+  cmd->add_option("--speed", a->speed, "[m/s] push speed without --trajectory")
+      ->capture_default_str();
+  cmd->add_option("--duration", a->duration, "[s] without --trajectory")->capture_default_str();
+  cmd->add_option("--max-force", a->max_force, "declared max force [N]")->capture_default_str();
+  cmd->add_option("--max-torque", a->max_torque, "declared max torque [N m]")
+      ->capture_default_str();
+  cmd->add_option("--tail", a->tail, "[s] to keep listening after the last sample")
+      ->capture_default_str();
+  cmd->callback([a] { emulate(*a); });
+}
+
+}  // namespace af::cli

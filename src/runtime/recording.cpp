@@ -1,0 +1,246 @@
+// The .afrec format: writer, reader and replay.
+#include "angioforce/runtime/recording.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <bit>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+#include "angioforce/runtime/safety.hpp"
+#include "scene.hpp"
+
+namespace af {
+namespace {
+
+static_assert(std::endian::native == std::endian::little,
+              "the .afrec encoder writes host-order numbers; add byte swaps for big-endian");
+
+constexpr unsigned char kMagic[8] = {'A', 'F', 'R', 'E', 'C', 0, 1, 0};
+
+struct Out {
+  unsigned char* p;
+  template <class T>
+  void put(const T& v) noexcept {
+    std::memcpy(p, &v, sizeof v);
+    p += sizeof v;
+  }
+};
+struct In {
+  const unsigned char* p;
+  template <class T>
+  void get(T& v) noexcept {
+    std::memcpy(&v, p, sizeof v);
+    p += sizeof v;
+  }
+};
+
+std::uint32_t crc_of(std::uint8_t type, const unsigned char* payload, std::size_t n) noexcept {
+  uLong c = crc32(0L, Z_NULL, 0);
+  c = crc32(c, &type, 1);
+  c = crc32(c, payload, static_cast<uInt>(n));
+  return static_cast<std::uint32_t>(c);
+}
+
+}  // namespace
+
+std::size_t tick_payload_size() noexcept {
+  return 8 * 2 + 8 + 4 * 2 + 8 * 2 + 8 * 6 + 8 * 8 + 4 + 8 + 4 + 8 * 4;
+}
+
+void encode_tick(const TickRecord& r, unsigned char* out) noexcept {
+  Out o{out};
+  o.put(r.tick);
+  o.put(r.generation);
+  o.put(r.wall_time);
+  o.put(r.flags);
+  o.put(r.device_sequence);
+  o.put(r.insertion);
+  o.put(r.rotation);
+  const StepReport& s = r.report;
+  o.put(s.t);
+  o.put(s.insertion);
+  o.put(s.rotation);
+  o.put(s.p_tip.x());
+  o.put(s.p_tip.y());
+  o.put(s.p_tip.z());
+  for (double v : {s.f_collision, s.f_friction, s.f_blood, s.f_viscous, s.f_sum, s.f_fused,
+                   s.f_proximal, s.torque_proximal})
+    o.put(v);
+  o.put(static_cast<std::int32_t>(s.contacts));
+  o.put(s.max_deformation);
+  o.put(s.events);
+  o.put(r.force_command);
+  o.put(r.torque_command);
+  o.put(r.max_force);
+  o.put(r.max_torque);
+}
+
+bool decode_tick(const unsigned char* p, std::size_t n, TickRecord& r) noexcept {
+  if (n != tick_payload_size()) return false;
+  In i{p};
+  i.get(r.tick);
+  i.get(r.generation);
+  i.get(r.wall_time);
+  i.get(r.flags);
+  i.get(r.device_sequence);
+  i.get(r.insertion);
+  i.get(r.rotation);
+  StepReport& s = r.report;
+  i.get(s.t);
+  i.get(s.insertion);
+  i.get(s.rotation);
+  double x, y, z;
+  i.get(x);
+  i.get(y);
+  i.get(z);
+  s.p_tip = Vec3(x, y, z);
+  for (double* v : {&s.f_collision, &s.f_friction, &s.f_blood, &s.f_viscous, &s.f_sum, &s.f_fused,
+                    &s.f_proximal, &s.torque_proximal})
+    i.get(*v);
+  std::int32_t c;
+  i.get(c);
+  s.contacts = c;
+  i.get(s.max_deformation);
+  i.get(s.events);
+  i.get(r.force_command);
+  i.get(r.torque_command);
+  i.get(r.max_force);
+  i.get(r.max_torque);
+  return true;
+}
+
+RecordWriter::RecordWriter(const std::string& path) : path_(path) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0)
+    throw std::runtime_error("cannot create recording '" + path + "': " + std::strerror(errno));
+  pending_.reserve(1 << 16);
+  pending_.insert(pending_.end(), std::begin(kMagic), std::end(kMagic));
+  flush();
+}
+
+RecordWriter::~RecordWriter() {
+  try {
+    flush();
+  } catch (...) {
+  }
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void RecordWriter::add(RecordType type, const void* payload, std::size_t n) {
+  const auto* p = static_cast<const unsigned char*>(payload);
+  const auto len = static_cast<std::uint32_t>(n);
+  const auto t = static_cast<std::uint8_t>(type);
+  const std::uint32_t crc = crc_of(t, p, n);
+  const std::size_t at = pending_.size();
+  pending_.resize(at + 4 + 1 + n + 4);
+  unsigned char* o = pending_.data() + at;
+  std::memcpy(o, &len, 4);
+  o[4] = t;
+  if (n) std::memcpy(o + 5, p, n);
+  std::memcpy(o + 5 + n, &crc, 4);
+}
+
+void RecordWriter::add_tick(const TickRecord& r) {
+  unsigned char buf[512];
+  encode_tick(r, buf);
+  add(RecordType::kTick, buf, tick_payload_size());
+}
+
+void RecordWriter::flush() {
+  // whole records per write(): once write() returns, the kernel has them, kill -9 or not
+  std::size_t off = 0;
+  while (off < pending_.size()) {
+    const ssize_t w = ::write(fd_, pending_.data() + off, pending_.size() - off);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("cannot write recording '" + path_ + "': " + std::strerror(errno));
+    }
+    off += static_cast<std::size_t>(w);
+  }
+  pending_.clear();
+}
+
+Recording read_recording(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot open recording '" + path + "'");
+  const std::vector<unsigned char> data((std::istreambuf_iterator<char>(f)),
+                                        std::istreambuf_iterator<char>());
+  if (data.size() < 8 || std::memcmp(data.data(), kMagic, 8) != 0)
+    throw std::runtime_error(path + ": not an angioforce recording (bad magic)");
+  Recording rec;
+  std::size_t pos = 8;
+  auto stop = [&](const std::string& why) {
+    rec.truncated = true;
+    rec.problem = path + ": " + why + " at byte " + std::to_string(pos);
+  };
+  while (pos < data.size()) {
+    // frame: length, type, payload, crc; anything short or damaged ends the readable part
+    if (data.size() - pos < 9) {
+      stop("incomplete record");
+      break;
+    }
+    std::uint32_t len;
+    std::memcpy(&len, data.data() + pos, 4);
+    if (len > (64u << 20) || data.size() - pos < 9 + static_cast<std::size_t>(len)) {
+      stop("incomplete record");
+      break;
+    }
+    const std::uint8_t type = data[pos + 4];
+    const unsigned char* payload = data.data() + pos + 5;
+    std::uint32_t crc;
+    std::memcpy(&crc, payload + len, 4);
+    if (crc != crc_of(type, payload, len)) {
+      stop("damaged record (CRC mismatch)");
+      break;
+    }
+    switch (static_cast<RecordType>(type)) {
+      case RecordType::kHeader:
+        rec.header_json.assign(payload, payload + len);
+        break;
+      case RecordType::kScene: {
+        Recording::Scene s;
+        s.json.assign(payload, payload + len);
+        const auto j = nlohmann::json::parse(s.json, nullptr, false);
+        if (j.is_discarded() || !j.contains("generation")) {
+          stop("scene record is not valid JSON");
+          pos = data.size();
+          continue;
+        }
+        s.generation = j["generation"].get<std::uint64_t>();
+        s.first_tick_index = rec.ticks.size();
+        rec.scenes.push_back(std::move(s));
+        break;
+      }
+      case RecordType::kTick: {
+        TickRecord t;
+        if (!decode_tick(payload, len, t)) {
+          stop("tick record of wrong size");
+          pos = data.size();
+          continue;
+        }
+        rec.ticks.push_back(t);
+        break;
+      }
+      case RecordType::kMetrics:
+        rec.metrics_json = std::string(payload, payload + len);
+        break;
+      case RecordType::kEnd:
+        rec.complete = true;
+        break;
+      default:
+        break;  // a newer record type: skip it
+    }
+    pos += 9 + len;
+    rec.valid_bytes = pos;
+  }
+  if (rec.header_json.empty()) throw std::runtime_error(path + ": recording has no header record");
+  return rec;
+}
+
+}  // namespace af
