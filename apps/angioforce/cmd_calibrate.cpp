@@ -2,6 +2,7 @@
 // gains, errors on training and held-out traces, weights.json and the HTML report.
 // docs/calibration.md describes the method and the formats.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -40,7 +41,9 @@ void run_calibrate(const CalibrateOptions& o) {
   const calib::CalibRun run = calib::run_calibration(cfg);
   const nlohmann::json doc = calib::weights_to_json(run.result, run.provenance);
 
-  // weights.json, then the report built from the same document
+  // weights.json (its folder created if missing), then the report from the same document
+  const std::filesystem::path out_dir = std::filesystem::path(o.out).parent_path();
+  if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
   calib::write_file_atomic(o.out, doc.dump(2) + "\n");
   std::fprintf(stderr, "angioforce: wrote %s\n", o.out.c_str());
   if (!o.report.empty()) {

@@ -106,7 +106,7 @@ std::vector<Figure> trace_figures(const AlignedTrace& a, const CalibResult& r, i
     p.x_label = x_label;
     p.y_label = "total force [mN]";
     p.y_from_zero = true;
-    p.series.push_back({"reference total", a.t, to_mn(a.ref_total), kRef, false, 1.8});
+    p.series.push_back({"reference total", a.t, to_mn(a.ref_total), kRef, true, 1.8});
     p.series.push_back({"fused (weights, eq. 12)", a.t, to_mn(c.fused), kOurs, false, 1.6});
     p.series.push_back({"unfused (plain sum)", a.t, to_mn(c.unfused), kUnfused, false, 1.6});
     p.series.push_back({"least-squares gains", a.t, to_mn(c.least_squares), kLs, true, 1.4});

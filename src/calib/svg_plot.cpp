@@ -99,12 +99,18 @@ std::string svg_line_plot(const PlotSpec& spec) {
   if (spec.y_from_zero) y_lo = std::min(y_lo, 0.0), y_hi = std::max(y_hi, 0.0);
   if (x_hi <= x_lo) x_hi = x_lo + 1.0;
   if (y_hi <= y_lo) y_hi = y_lo + (y_lo == 0.0 ? 1.0 : std::abs(y_lo) * 0.1);
-  // y axis: round outward to ticks, a little headroom
-  const std::vector<double> yt0 = nice_ticks(y_lo, y_hi, 6);
-  const double ystep = yt0.size() > 1 ? yt0[1] - yt0[0] : (y_hi - y_lo);
-  y_lo = std::floor(y_lo / ystep + 1e-9) * ystep;
-  y_hi = std::ceil(y_hi / ystep - 1e-9) * ystep;
-  if (y_hi <= y_lo) y_hi = y_lo + ystep;
+  // y axis: 4 % headroom both ways (0 stays the bottom when the data start there); x axis:
+  // snapped to the nearest tick outside when that is within 5 % of the range (t = 0 shows)
+  const double y_pad = 0.04 * (y_hi - y_lo);
+  if (!(spec.y_from_zero && y_lo == 0.0)) y_lo -= y_pad;
+  y_hi += y_pad;
+  const std::vector<double> xt0 = nice_ticks(x_lo, x_hi, 8);
+  const double xstep0 = xt0.size() > 1 ? xt0[1] - xt0[0] : (x_hi - x_lo);
+  const double x_range = x_hi - x_lo;
+  const double x_lo_snap = std::floor(x_lo / xstep0 + 1e-9) * xstep0;
+  const double x_hi_snap = std::ceil(x_hi / xstep0 - 1e-9) * xstep0;
+  if (x_lo - x_lo_snap <= 0.05 * x_range) x_lo = x_lo_snap;
+  if (x_hi_snap - x_hi <= 0.05 * x_range) x_hi = x_hi_snap;
   const std::vector<double> xt = nice_ticks(x_lo, x_hi, 8);
   const std::vector<double> yt = nice_ticks(y_lo, y_hi, 6);
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : (x_hi - x_lo);
