@@ -1,0 +1,4 @@
+# CLI-level tests: run the built angioforce binary as a user would.
+af_test(cli_simulate_test SOURCES simulate_cli_test.cpp DEPS af_io)
+target_compile_definitions(cli_simulate_test PRIVATE AF_CLI_PATH="$<TARGET_FILE:angioforce>")
+add_dependencies(cli_simulate_test angioforce)
