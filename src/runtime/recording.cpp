@@ -43,7 +43,7 @@ struct In {
 std::uint32_t crc_of(std::uint8_t type, const unsigned char* payload, std::size_t n) noexcept {
   uLong c = crc32(0L, Z_NULL, 0);
   c = crc32(c, &type, 1);
-  c = crc32(c, payload, static_cast<uInt>(n));
+  if (n > 0) c = crc32(c, payload, static_cast<uInt>(n));  // (a NULL buffer means "reset")
   return static_cast<std::uint32_t>(c);
 }
 

@@ -1,0 +1,180 @@
+// The haptic session with the virtual device: loop order and timing statistics, equality with
+// af::simulate, commands, scene switch and reset, replay, allocation freedom of the tick.
+#include "angioforce/runtime/session.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <thread>
+
+#include "angioforce/runtime/recording.hpp"
+#include "session_util.hpp"
+
+using namespace af;
+
+// malloc/free behind the replaced operator new/delete (GCC cannot see that they pair)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+// ---- allocation counting on the haptic thread (operator new replaced for this test binary)
+namespace {
+thread_local bool t_count_allocations = false;
+std::atomic<std::uint64_t> g_haptic_allocations{0};
+}  // namespace
+void* operator new(std::size_t n) {
+  if (t_count_allocations) g_haptic_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+TEST(HapticLoop, TwoSecondsAtOneKilohertzRunsEveryTickInOrder) {
+  SessionOptions o = aft::base_options();
+  o.trajectory = make_constant_speed(0.02, 2.0);
+  o.duration = 2.0;
+  o.record_path = aft::temp_path("loop.afrec");
+  HapticSession s(o);
+  s.start();
+  ASSERT_TRUE(s.wait_for(20.0));
+  const Recording rec = read_recording(o.record_path);
+  EXPECT_TRUE(rec.complete);
+  EXPECT_FALSE(rec.truncated);
+  ASSERT_EQ(rec.ticks.size(), 2000u);
+  EXPECT_EQ(s.records_lost(), 0u);
+  for (std::size_t i = 0; i < rec.ticks.size(); ++i) {
+    const TickRecord& t = rec.ticks[i];
+    ASSERT_EQ(t.tick, i);
+    ASSERT_TRUE(t.flags & kTickStepped) << "tick " << i;
+    // engine time advances one dt per tick, without drift
+    ASSERT_EQ(t.report.t, static_cast<double>(i + 1) * 1e-3);
+    if (i > 0) {
+      ASSERT_GT(t.wall_time, rec.ticks[i - 1].wall_time);
+    }
+  }
+  const LoopTelemetry tel = s.telemetry();
+  EXPECT_EQ(tel.ticks, 2000u);
+  EXPECT_GT(tel.period_p50, 0.0);
+  EXPECT_GE(tel.period_p99, tel.period_p50);
+  EXPECT_GE(tel.period_max, tel.period_p999);
+  EXPECT_GT(tel.compute_p50, 0.0);
+  EXPECT_EQ(tel.nominal_period, 1e-3);
+  // the final metrics and the sidecar
+  EXPECT_TRUE(rec.metrics_json.has_value());
+  EXPECT_TRUE(std::filesystem::exists(o.record_path + ".metrics.json"));
+  const SessionMetrics m = s.metrics();
+  EXPECT_NEAR(m.procedure_time, 2.0, 1e-9);
+}
+
+TEST(HapticLoop, VirtualTrajectoryReproducesSimulateBitForBit) {
+  const Trajectory traj = make_constant_speed(0.03, 1.5);
+  SessionOptions o = aft::base_options();
+  o.trajectory = traj;
+  o.record_path = aft::temp_path("virtual.afrec");
+  o.duration = 1.5;
+  HapticSession s(o);
+  s.start();
+  ASSERT_TRUE(s.wait_for(20.0));
+  const Recording rec = read_recording(o.record_path);
+  const auto ref = simulate(aft::offline_model(), traj);
+  ASSERT_EQ(rec.ticks.size(), ref.size());
+  bool any_contact = false;
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    ASSERT_EQ(rec.ticks[i].report.f_fused, ref[i].f_fused) << "tick " << i;
+    ASSERT_EQ(rec.ticks[i].report.f_proximal, ref[i].f_proximal) << "tick " << i;
+    ASSERT_EQ(rec.ticks[i].force_command, ref[i].f_fused) << "tick " << i;
+    any_contact |= ref[i].contacts > 0;
+  }
+  EXPECT_TRUE(any_contact) << "the test trajectory should reach the bend's wall";
+  // and the replay reproduces the recording
+  const ReplayResult r = replay_recording(o.record_path);
+  EXPECT_EQ(r.steps, ref.size());
+  EXPECT_EQ(r.mismatches, 0u);
+}
+
+TEST(HapticLoop, KeysPauseResetAndScenarioSwitchReplayExactly) {
+  SessionOptions o = aft::base_options();
+  o.record_path = aft::temp_path("keys.afrec");
+  HapticSession s(o);
+  s.start();
+  UiCommand push{UiCommand::Type::kKeys};
+  push.push = true;
+  push.rotate_ccw = true;
+  ASSERT_TRUE(s.post(push));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  Snapshot snap;
+  ASSERT_TRUE(s.read_snapshot(snap));
+  // 20 mm/s for ~0.3 s
+  EXPECT_GT(snap.report.insertion, 0.003);
+  EXPECT_LT(snap.report.insertion, 0.012);
+  EXPECT_GT(snap.report.rotation, 0.1);
+  ASSERT_TRUE(s.post(UiCommand{UiCommand::Type::kPause}));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(s.read_snapshot(snap));
+  const double paused_at = snap.report.insertion;
+  EXPECT_EQ(snap.run, RunState::kPaused);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(s.read_snapshot(snap));
+  EXPECT_EQ(snap.report.insertion, paused_at);
+  ASSERT_TRUE(s.post(UiCommand{UiCommand::Type::kStart}));
+  // reset: a new scene generation, instrument back at the access point
+  ASSERT_TRUE(s.post(UiCommand{UiCommand::Type::kReset}));
+  UiCommand release{UiCommand::Type::kKeys};
+  ASSERT_TRUE(s.post(release));
+  for (int i = 0; i < 200 && (s.read_snapshot(snap), snap.scene_generation == 0); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(snap.scene_generation, 1u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(s.read_snapshot(snap));
+  EXPECT_EQ(snap.report.insertion, 0.0);
+  // switch scenario
+  UiCommand sw{UiCommand::Type::kScenario};
+  std::strcpy(sw.scenario.data(), "straight");
+  ASSERT_TRUE(s.post(sw));
+  ASSERT_TRUE(s.post(push));
+  for (int i = 0; i < 300 && (s.read_snapshot(snap), snap.scene_generation < 2); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(snap.scene_generation, 2u);
+  EXPECT_EQ(s.scene()->scenario_name, "straight");
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  s.post(UiCommand{UiCommand::Type::kStop});
+  ASSERT_TRUE(s.wait_for(10.0));
+  const ReplayResult r = replay_recording(o.record_path);
+  EXPECT_TRUE(r.complete);
+  EXPECT_GT(r.steps, 300u);
+  EXPECT_EQ(r.mismatches, 0u);
+  const Recording rec = read_recording(o.record_path);
+  EXPECT_EQ(rec.scenes.size(), 3u);
+}
+
+TEST(HapticLoop, TickAllocatesNothing) {
+  SessionOptions o = aft::base_options();
+  o.trajectory = make_constant_speed(0.03, 1.0);
+  o.duration = 1.0;
+  o.record_path = aft::temp_path("alloc.afrec");
+  o.haptic_thread_hook = [](bool entering) { t_count_allocations = entering; };
+  g_haptic_allocations = 0;
+  HapticSession s(o);
+  s.start();
+  // commands and a reset while it runs: the swap must not allocate on the haptic thread either
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  s.post(UiCommand{UiCommand::Type::kReset});
+  ASSERT_TRUE(s.wait_for(20.0));
+  EXPECT_EQ(s.telemetry().ticks, 1000u);
+  EXPECT_EQ(g_haptic_allocations.load(), 0u);
+}
+
+TEST(HapticLoop, RejectsBadOptionsWithAMessage) {
+  SessionOptions o = aft::base_options();
+  o.rate = 0;
+  EXPECT_THROW(HapticSession{o}, std::invalid_argument);
+  o = aft::base_options();
+  o.scenario = "no-such-scenario";
+  EXPECT_ANY_THROW(HapticSession{o});
+  o = aft::base_options();
+  o.device = "tcp:1.2.3.4";
+  EXPECT_THROW(HapticSession{o}, std::invalid_argument);
+}
