@@ -82,6 +82,7 @@ struct Server::Impl {
   std::shared_ptr<const std::string> scene_msg;
   std::uint64_t scene_generation = 0;
   std::string scene_name;
+  RunState last_run = RunState::kRunning;
 
   void start();
   void shutdown();
@@ -191,17 +192,23 @@ void Server::Impl::start() {
 
 void Server::Impl::shutdown() {
   if (!thread.joinable()) return;
-  // close everything on the I/O thread; whatever is still open after 300 ms is abandoned
+  // on the I/O thread: stop accepting, tell every page that the session is over (final
+  // metrics) and close politely; whatever is still open after 300 ms is abandoned
   asio::post(*ioc, [this] {
     boost::system::error_code ec;
     acceptor->close(ec);
     stream_timer->cancel();
+    std::shared_ptr<const std::string> bye;
     for (auto& w : clients) {
-      if (auto c = w.lock()) {
-        c->closing = true;
-        beast::get_lowest_layer(c->ws).socket().close(ec);
-        c->notify();
-      }
+      auto c = w.lock();
+      if (!c || c->closing) continue;
+      if (!bye)
+        bye = std::make_shared<const std::string>(
+            encode_metrics(session.metrics(), RunState::kStopped));
+      c->push_text(bye);
+      c->closing = true;
+      c->close_reason = websocket::close_reason(websocket::close_code::going_away, "session ended");
+      c->notify();
     }
   });
   const auto deadline = Clock::now() + std::chrono::milliseconds(300);
@@ -518,7 +525,7 @@ asio::awaitable<void> Server::Impl::ws_writer(std::shared_ptr<Client> c) {
 void Server::Impl::refresh_scene() {
   const auto scene = session.scene();
   if (!scene) return;
-  scene_generation = scene->generation;
+  scene_generation = std::max(scene->generation, snap->scene_generation);
   scene_name = scene->scenario_name;
   scene_msg = std::make_shared<const std::string>(encode_scene(*scene));
   for_each_client([&](Client& c) { c.push_text(scene_msg); });
@@ -543,7 +550,9 @@ asio::awaitable<void> Server::Impl::stream_loop() {
 
     // newest snapshot; a new scene generation goes out before the state that refers to it
     if (!session.read_snapshot(*snap)) continue;
-    if (!scene_msg || snap->scene_generation != scene_generation) refresh_scene();
+    // (only a newer generation: a session whose scene() reports another numbering must not
+    // make the server re-send the scene every tick)
+    if (!scene_msg || snap->scene_generation > scene_generation) refresh_scene();
     const auto state = std::make_shared<const std::string>(encode_state(*snap));
     for_each_client([&](Client& c) {
       if (c.state) counters.state_frames_skipped++;  // slow client: keep only the newest
@@ -551,8 +560,10 @@ asio::awaitable<void> Server::Impl::stream_loop() {
       c.notify();
     });
 
-    // metrics at a lower rate
-    if (n % metrics_every == 0) {
+    // metrics at a lower rate, and at once when the run state changes (Stop shows the report)
+    const bool run_changed = snap->run != last_run;
+    last_run = snap->run;
+    if (run_changed || n % metrics_every == 0) {
       const auto metrics =
           std::make_shared<const std::string>(encode_metrics(session.metrics(), snap->run));
       for_each_client([&](Client& c) {

@@ -56,7 +56,9 @@ TEST(ResolveAsset, AbsoluteTargetsStayUnderTheRoot) {
   test::AssetTree t;
   // "/<absolute path of the secret>" is looked up below the root, where it does not exist
   int status = 0;
-  EXPECT_FALSE(resolve_asset(t.root, "/" + t.secret.string(), status));
+  std::string target(1, '/');  // (built by append: GCC 12 warns falsely on "/" + string)
+  target.append(t.secret.string());
+  EXPECT_FALSE(resolve_asset(t.root, target, status));
   EXPECT_EQ(status, 404);
 }
 

@@ -102,7 +102,7 @@ export class Scene3D {
     const dir = ANTERIOR.clone().multiplyScalar(0.9).addScaledVector(LEFT, 0.35).addScaledVector(SUPERIOR, 0.15).normalize();
     const vfov = THREE.MathUtils.degToRad(this.camera.fov);
     const hfov = 2 * Math.atan(Math.tan(vfov / 2) * this.camera.aspect);
-    const dist = (0.8 * radius) / Math.sin(Math.min(vfov, hfov) / 2);
+    const dist = (1.1 * radius) / Math.sin(Math.min(vfov, hfov) / 2);
     this.camera.position.copy(center).addScaledVector(dir, dist);
     this.camera.near = Math.max(0.1, dist / 200);
     this.camera.far = dist * 20;
