@@ -406,10 +406,9 @@ VesselResult read_vessel(Obj& root) {
     try {
       MeshVessel mv = load_mesh_vessel(*vj, ctx.base_dir);
       return {std::move(mv.lumen), mv.access};
-    } catch (const InputError& e) {
-      fail(ctx, std::string("vessel: ") + e.what());
     } catch (const std::exception& e) {
-      fail(ctx, std::string("vessel: ") + e.what());
+      // the mesh module's messages name the vessel key or the mesh file themselves
+      fail(ctx, e.what());
     }
   }
 

@@ -190,5 +190,23 @@ TEST_F(Cli, OutputDirectoryMissing) {
   EXPECT_FALSE(fs::exists(file("no")));
 }
 
+TEST_F(Cli, WeightsFileIsUsedAndNamed) {
+  const std::string w =
+      write("weights.json", R"({"weights": {"collision": 0.75, "friction": 0.25}, "used": )"
+                            R"({"collision": true, "friction": true}, "sigma2_min_N2": 1e-6})");
+  ASSERT_EQ(run("simulate --scenario straight --duration 0.01 --weights '" + w + "' --out '" +
+                file("w.csv") + "'"),
+            0)
+      << err_;
+  EXPECT_NE(
+      out_.find("fusion weights: collision 0.75, friction 0.25; sigma2_min 1e-06 N^2  (from " + w +
+                ")"),
+      std::string::npos)
+      << out_;
+  const std::string bad = write("bad-weights.json", R"({"weights": {"collision": 0.5}})");
+  expect_error("simulate --scenario straight --duration 0.01 --weights '" + bad + "'",
+               bad + ": fusion: used weights sum to 0.5");
+}
+
 }  // namespace
 }  // namespace af

@@ -338,5 +338,21 @@ TEST(ScenarioFiles, ShippedFilesStartWithTheSchemaAndLoad) {
   }
 }
 
+TEST(Scenario, MeshVesselKeysGoToTheMeshModuleWithPathsFromTheScenarioDir) {
+  TempDir dir;
+  std::filesystem::create_symlink(AF_SHARED_DIR "/data/vessels/carotid-bifurcation/carotids.stl",
+                                  dir.path() / "carotids.stl");
+  const std::string path = write_file(dir.file("carotid.json"), R"({
+    "vessel": {"type": "mesh", "surface": "carotids.stl", "units": "mm"},
+    "instrument": {"preset": "guidewire-035", "n_nodes": 20, "length_m": 0.05}})");
+  const Scenario sc = load_scenario(path);
+  ASSERT_TRUE(sc.spec.lumen);
+  EXPECT_GE(sc.spec.lumen->centerline().branches.size(), 2u);
+  EXPECT_EQ(sc.json["vessel"]["surface"], "carotids.stl");
+  // the mesh module, not the scenario loader, judges its keys
+  const std::string msg = error_of([&] { load_scenario(path, {"vessel.surfce=x"}); });
+  EXPECT_EQ(msg.rfind(path + ": vessel.surfce is not a key of a mesh vessel", 0), 0u) << msg;
+}
+
 }  // namespace
 }  // namespace af

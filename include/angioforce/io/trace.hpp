@@ -20,9 +20,11 @@ void write_trace_csv(const std::string& path, const std::vector<StepReport>& rep
 /// trace) reads as NaN.
 using TraceRow = StepReport;
 
-/// Reads a trace CSV (ours, MuJoCo's reference, or measured data with at least
-/// t,f_collision,f_friction,f_proximal — see docs/calibration.md). Throws InputError naming
-/// file, line and column for missing columns, unparsable numbers, non-monotone t.
+/// Reads a trace CSV (ours, MuJoCo's reference, or measured data — docs/scenario.md "Trace CSV",
+/// docs/calibration.md). Required columns: t, f_collision, f_friction (any order, never empty);
+/// the other columns of trace_header() are optional (absent or empty: NaN; contacts: 0);
+/// unknown columns are ignored. Throws InputError naming file, line and column for missing or
+/// duplicate columns, unparsable or non-finite numbers, wrong field counts, non-monotone t.
 std::vector<TraceRow> read_trace_csv(const std::string& path);
 
 }  // namespace af
