@@ -4,6 +4,7 @@
 //   build/bin/bench_mesh [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
+#include <ctime>
 #include <filesystem>
 #include <random>
 
@@ -47,10 +48,15 @@ std::string subdivided_aorta(int levels) {
 void BM_LoadAndPreprocess(benchmark::State& state) {
   const std::string file = subdivided_aorta(static_cast<int>(state.range(0)));
   MeshVesselInfo info;
+  double cpu = 0;
   for (auto _ : state) {
+    const std::clock_t c0 = std::clock();  // process CPU time: all threads
     MeshVessel mv = load_mesh_vessel(aorta_json(file), "/", info);
     benchmark::DoNotOptimize(mv.lumen.get());
+    cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
   }
+  state.counters["process_cpu_s"] = cpu;
+  state.counters["wall_s"] = info.load_seconds;
   state.counters["triangles"] = info.report.n_triangles;
   state.counters["sdf_s"] = info.sdf.build_seconds;
   state.counters["grid_MB"] = info.sdf.bytes_grid / 1048576.0;
