@@ -4,9 +4,10 @@
 # fusion weights on the constant-speed push (the paper's run, wall contact ~6-18 s), validation
 # on a different speed and on a push-pull, and the report.
 #
-#   scripts/paper.sh [extra calibrate/reference options, e.g. --set instrument.n_nodes=100]
+#   scripts/paper.sh [--set key.path=value ...]   (passed to both reference and calibrate)
 #
-# Environment: BIN (default build/bin/angioforce), OUT (default out/paper).
+# Environment: BIN (default build/bin/angioforce), OUT (default out/paper), REF_ARGS (extra
+# options for `reference` only, e.g. REF_ARGS="--segments 40").
 # Writes $OUT/ref-*.csv, $OUT/weights.json and $OUT/report/index.html.
 set -euo pipefail
 
@@ -33,7 +34,7 @@ mkdir -p "$OUT"
 for name in "$TRAIN" "${TESTS[@]}"; do
   echo "== reference: $SCENARIO, $TRAJ/$name.csv"
   "$BIN" reference --scenario "$SCENARIO" --trajectory "$TRAJ/$name.csv" \
-    --out "$OUT/ref-$name.csv" "$@"
+    --out "$OUT/ref-$name.csv" ${REF_ARGS:-} "$@"
 done
 
 # calibrate on the constant-speed push, validate on the other two

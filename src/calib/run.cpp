@@ -32,6 +32,19 @@ Trajectory trajectory_of(const std::vector<StepReport>& reference, const std::st
     traj.insertion.push_back(r.insertion);
     traj.rotation.push_back(has_rotation ? r.rotation : 0.0);
   }
+  // a reference that starts one sample after t = 0 (an engine that reports after each step)
+  // is replayed from t = 0 with its motion extrapolated back linearly, so that both runs start
+  // from the same rest state instead of ours being fed to the first sample's insertion
+  const double t0 = traj.t[0], dt0 = traj.t[1] - traj.t[0];
+  if (t0 > 0.0 && t0 <= 1.01 * dt0) {
+    auto back = [&](const std::vector<double>& v) {
+      const double x = v[0] - (v[1] - v[0]) / dt0 * t0;
+      return std::abs(x) < 1e-12 ? 0.0 : x;
+    };
+    traj.insertion.insert(traj.insertion.begin(), back(traj.insertion));
+    traj.rotation.insert(traj.rotation.begin(), back(traj.rotation));
+    traj.t.insert(traj.t.begin(), 0.0);
+  }
   try {
     validate(traj);
   } catch (const std::invalid_argument& e) {

@@ -89,6 +89,9 @@ TEST(CalibRun, FromFilesMatchesTheDirectComputation) {
   EXPECT_FALSE(run.result.used[2] || run.result.used[3]);
   ASSERT_TRUE(run.result.test.has_value());
   EXPECT_EQ(run.provenance.n_nodes, 40);
+  // f_proximal of the reference is ours unchanged: the replay from t = 0 reproduces it exactly
+  ASSERT_TRUE(run.result.train.proximal.has_value());
+  EXPECT_LT(run.result.train.proximal->max_abs, 1e-12);
   // the instrument touched the wall in the bend: the calibration saw real contact forces
   double max_fc = 0.0;
   for (const auto& r : ours) max_fc = std::max(max_fc, r.f_collision);

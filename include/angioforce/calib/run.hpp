@@ -29,7 +29,10 @@ struct CalibRun {
 };
 
 /// The trajectory of a reference trace: its t, insertion and rotation columns (rotation may be
-/// absent: 0). Throws InputError naming `name` when insertion is missing or a value is bad.
+/// absent: 0). When the first sample lies at most one sample spacing after t = 0 (an engine
+/// that reports after each step), a sample at t = 0 is prepended with the motion extrapolated
+/// back linearly, so our run starts from rest as the reference did. Throws InputError naming
+/// `name` when insertion is missing or a value is bad.
 Trajectory trajectory_of(const std::vector<StepReport>& reference, const std::string& name);
 
 /// Runs everything; throws InputError (bad files, scenario, overrides) or std::invalid_argument
