@@ -85,7 +85,7 @@ std::vector<Figure> trace_figures(const AlignedTrace& a, const CalibResult& r, i
     PlotSpec p;
     p.id = "fig11" + std::string(i == 0 ? "a" : "b") + "-" + tag;
     p.title = std::string("Fig. 11") + (i == 0 ? "a" : "b") + ": " + component_name(i) +
-              " force, ours vs reference (" + which + ")";
+              " force \u2014 " + which;
     p.x_label = x_label;
     p.y_label = std::string(component_name(i)) + " force [mN]";
     p.y_from_zero = true;
@@ -102,7 +102,7 @@ std::vector<Figure> trace_figures(const AlignedTrace& a, const CalibResult& r, i
   {
     PlotSpec p;
     p.id = "fig12-" + tag;
-    p.title = "Fig. 12: total force, fused vs unfused vs reference (" + which + ")";
+    p.title = "Fig. 12: total force \u2014 " + which;
     p.x_label = x_label;
     p.y_label = "total force [mN]";
     p.y_from_zero = true;
@@ -121,7 +121,7 @@ std::vector<Figure> trace_figures(const AlignedTrace& a, const CalibResult& r, i
   {
     PlotSpec p;
     p.id = "fig13-" + tag;
-    p.title = "Fig. 13: |error| of the total force over time (" + which + ")";
+    p.title = "Fig. 13: |error| of the total force \u2014 " + which;
     p.x_label = x_label;
     p.y_label = "|F - F_ref| [mN]";
     p.y_from_zero = true;
