@@ -199,7 +199,10 @@ class FakeLiveSession final : public LiveSession {
       if (c.type == T::kScenario) load(c.scenario.data());
     }
     if (run_ != RunState::kRunning) {
+      // paused or stopped: still publish what changed (run state, a new scene)
       snap_.run = run_;
+      snap_.scene_generation = scene_->generation;
+      snap_.tick = ++tick_count_;
       return;
     }
 
