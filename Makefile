@@ -21,9 +21,15 @@ configure: deps
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
+# the main job: the haptic session on the default scenario (aortic-arch) with the virtual
+# device, the training view on http://127.0.0.1:8080; Ctrl-C ends it. RUN_ARGS adds options.
+RUN_ARGS ?=
 run: build
-	@mkdir -p out
-	$(BIN) simulate --scenario bend --out out/bend-trace.csv
+	$(BIN) run --scenario aortic-arch --device virtual $(RUN_ARGS)
+
+# the paper's experiment (docs/calibration.md): reference, calibration, held-out validation
+paper: build
+	scripts/paper.sh
 
 test: deps-test
 	@$(MAKE) --no-print-directory build

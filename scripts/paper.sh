@@ -16,7 +16,7 @@ BIN=${BIN:-build/bin/angioforce}
 OUT=${OUT:-out/paper}
 TRAJ=scenarios/trajectories
 SCENARIO=bend
-TRAIN=bend-constant-4mm_s
+TRAIN=bend-constant-5mm_s
 TESTS=(bend-constant-6mm_s bend-push-pull)
 
 if [[ ! -x "$BIN" ]]; then
