@@ -3,6 +3,8 @@
 // 1 kHz and 4 kHz on `aortic-arch`, with and without a snapshot reader thread.
 // Each benchmark is one timed session; the numbers are the counters.
 #include <benchmark/benchmark.h>
+#include <pthread.h>
+#include <sched.h>
 
 #include <algorithm>
 #include <atomic>
@@ -11,6 +13,7 @@
 #include <vector>
 
 #include "angioforce/device/emulator.hpp"
+#include "angioforce/device/link.hpp"
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/runtime/session.hpp"
 
@@ -45,7 +48,16 @@ void BM_PtyLatency(benchmark::State& state) {
     o.device = "serial:" + slave;
     HapticSession s(o);
     s.start();
+    // the emulator stands for firmware with its own timer: real-time priority when allowed,
+    // one below the haptic thread's
+    sched_param sp{};
+    sp.sched_priority = 70;
+    const bool emu_rt = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
     emu.run();
+    sp.sched_priority = 0;
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+    state.counters["emulator_rt"] = emu_rt ? 1 : 0;
+    state.counters["watchdog_trips"] = static_cast<double>(s.link_stats().watchdog_trips);
     s.stop();
     s.wait();
     std::vector<double> lat;

@@ -1,6 +1,4 @@
 // `angioforce emulate-device`: a master device in software (docs/protocol.md).
-#include <spdlog/spdlog.h>
-
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -48,14 +46,17 @@ void emulate(const EmuArgs& a) {
     port = open_pty_master(slave);
     std::printf("%s\n", slave.c_str());  // stdout: just the path, for scripts
     std::fflush(stdout);
-    spdlog::info("emulated device on {}: run `angioforce run --device serial:{}`", slave, slave);
+    // stderr: stdout carries only the path
+    std::fprintf(stderr, "emulated device on %s: run `angioforce run --device serial:%s`\n",
+                 slave.c_str(), slave.c_str());
   } else if (a.port.rfind("udp:", 0) == 0) {
     const std::string rest = a.port.substr(4);
     const auto colon = rest.rfind(':');
     if (colon == std::string::npos)
       throw std::invalid_argument("--port '" + a.port + "': expected udp:<host>:<port>");
     port = open_udp_server(rest.substr(0, colon), std::stoi(rest.substr(colon + 1)));
-    spdlog::info("emulated device on {}: run `angioforce run --device {}`", a.port, a.port);
+    std::fprintf(stderr, "emulated device on %s: run `angioforce run --device %s`\n",
+                 a.port.c_str(), a.port.c_str());
   } else {
     port = open_serial(a.port);
   }
@@ -68,11 +69,15 @@ void emulate(const EmuArgs& a) {
   std::signal(SIGTERM, SIG_DFL);
   const EmulatorStats& s = emu.stats();
   if (!a.log.empty()) write_force_log_csv(a.log, emu.force_log());
-  spdlog::info(
-      "emulator: {} samples sent, {} faulted on purpose, {} handshakes, {} force "
-      "commands received, {} need-hello, {} frames the host sent were dropped",
-      s.samples_sent, s.samples_faulted, s.handshakes, s.forces_received, s.need_hello,
-      s.decoder.frames_dropped());
+  std::fprintf(stderr,
+               "emulator: %llu samples sent, %llu faulted on purpose, %llu handshakes, %llu force "
+               "commands received, %llu need-hello, %llu frames from the host dropped\n",
+               static_cast<unsigned long long>(s.samples_sent),
+               static_cast<unsigned long long>(s.samples_faulted),
+               static_cast<unsigned long long>(s.handshakes),
+               static_cast<unsigned long long>(s.forces_received),
+               static_cast<unsigned long long>(s.need_hello),
+               static_cast<unsigned long long>(s.decoder.frames_dropped()));
   if (!ok) throw std::runtime_error("no host answered the device's hello on " + a.port);
 }
 

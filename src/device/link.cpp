@@ -38,10 +38,11 @@ bool DeviceLink::handle(double now, const proto::Frame& f, proto::Motion& m) noe
       ack.rate_hz = config_.rate_hz;
       ack.watchdog_ms = static_cast<std::uint16_t>(config_.watchdog * 1000.0 + 0.5);
       send(out, proto::encode_hello_ack(ack, tx_sequence_++, out), now);
+      // (hellos queued before the host started are all acknowledged but count once)
+      if (state_ != LinkState::kConnected) ++stats_.handshakes;
       state_ = LinkState::kConnected;
       have_sequence_ = false;
       last_motion_ = now;
-      ++stats_.handshakes;
       return false;
     }
     case proto::MsgType::kMotion: {

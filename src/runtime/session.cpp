@@ -395,7 +395,14 @@ void HapticSession::Impl::haptic_main() noexcept {
       // one engine step per accepted motion sample, answered at once
       bool any = false;
       link->poll(1e-9 * static_cast<double>(now), [&](const proto::Motion& m, std::uint16_t seq) {
-        const DeviceInput in{m.insertion, m.rotation};
+        // catch up with a device that jumped (e.g. it moved while the link was down)
+        DeviceInput in{m.insertion, m.rotation};
+        const DeviceInput& prev = cur->state.input;
+        const double dmax = opt.max_input_speed * dt, rmax = opt.max_input_rotation_speed * dt;
+        if (std::abs(in.insertion - prev.insertion) > dmax)
+          in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
+        if (std::abs(in.rotation - prev.rotation) > rmax)
+          in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
         last_sequence = seq;
         do_tick(now, &in, seq);
         any = true;

@@ -2,6 +2,8 @@
 // answered, nothing lost, forces equal to offline af::simulate; watchdog; malformed frames;
 // the recorder under kill -9.
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -31,7 +33,7 @@ struct RunResult {
 // the emulator plays `traj` on `emu_port` while a session drives the engine from `device`
 RunResult run_with_emulator(std::unique_ptr<Transport> emu_port, const std::string& device,
                             const Trajectory& traj, const std::string& record,
-                            std::vector<EmulatorFault> faults = {}) {
+                            std::vector<EmulatorFault> faults = {}, double watchdog = 0.5) {
   RunResult r;
   EmulatorOptions eo;
   eo.trajectory = traj;
@@ -40,9 +42,21 @@ RunResult run_with_emulator(std::unique_ptr<Transport> emu_port, const std::stri
   SessionOptions o = aft::base_options();
   o.device = device;
   o.record_path = record;
+  // a shared CI machine may stall a thread for tens of ms: real-time priority where allowed
+  // for both ends, and (except in the watchdog test) a watchdog that tolerates such stalls,
+  // since what is tested here is that no frame is lost and the forces are exact
+  o.realtime = true;
+  o.watchdog = watchdog;
   HapticSession s(o);
   s.start();
+  sched_param sp{};
+  sp.sched_priority = 70;
+  const bool emu_rt = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
   r.emulator_ok = r.emu->run();
+  if (emu_rt) {
+    sp.sched_priority = 0;
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+  }
   s.stop();
   s.wait();
   r.link = s.link_stats();
@@ -91,7 +105,7 @@ TEST(DeviceSession, PseudoTerminalFiveSecondsEverySampleAnsweredForcesEqualSimul
       run_with_emulator(std::move(master), "serial:" + slave, traj, aft::temp_path("pty.afrec"));
   expect_equal_to_simulate(r, traj);
   EXPECT_EQ(r.link.handshakes, 1u);
-  EXPECT_EQ(r.link.watchdog_trips, 1u);  // once, after the emulator's last sample
+  EXPECT_EQ(r.link.watchdog_trips, 0u);
 }
 
 TEST(DeviceSession, UdpFiveSecondsEverySampleAnsweredForcesEqualSimulate) {
@@ -107,9 +121,9 @@ TEST(DeviceSession, WatchdogZeroesTheForceWithinSixtyMillisecondsAndAHandshakeRe
   std::string slave;
   auto master = open_pty_master(slave);
   const Trajectory traj = make_constant_speed(0.03, 2.5);
-  const RunResult r =
-      run_with_emulator(std::move(master), "serial:" + slave, traj,
-                        aft::temp_path("watchdog.afrec"), parse_faults("stop@1.5,resume@1.8"));
+  const RunResult r = run_with_emulator(std::move(master), "serial:" + slave, traj,
+                                        aft::temp_path("watchdog.afrec"),
+                                        parse_faults("stop@1.5,resume@1.8"), 0.050);
   ASSERT_TRUE(r.emulator_ok);
   // the last sample before the stop, and the force then
   const auto& ticks = r.rec.ticks;
@@ -142,6 +156,15 @@ TEST(DeviceSession, WatchdogZeroesTheForceWithinSixtyMillisecondsAndAHandshakeRe
     if (e.sample_index > 1850 && (e.flags & proto::kForceLinkLost) == 0 && e.force != 0.0)
       resumed = true;
   EXPECT_TRUE(resumed);
+  // the device moved 9 mm while away: the engine's input catches up at <= 0.5 m/s
+  double prev = 0.0, largest = 0.0;
+  for (const auto& t : ticks)
+    if (t.flags & kTickStepped) {
+      largest = std::max(largest, std::abs(t.insertion - prev));
+      prev = t.insertion;
+    }
+  EXPECT_LE(largest, 0.5e-3 * (1 + 1e-12));
+  EXPECT_GT(largest, 0.03e-3 * 1.5) << "the catch-up should have been needed";
   // the device saw the ramp: the last command before the resume is zero
   double last_before_resume = -1.0;
   for (const auto& e : r.emu->force_log())
@@ -167,7 +190,7 @@ TEST(DeviceSession, MalformedFramesAreDroppedAndCountedWhileTheLoopKeepsItsRate)
   EXPECT_EQ(r.link.motion_accepted, r.emu->stats().samples_sent);
   EXPECT_EQ(r.emu->stats().samples_sent + r.emu->stats().samples_faulted, 1500u);
   EXPECT_EQ(r.link.handshakes, 1u);
-  EXPECT_EQ(r.link.watchdog_trips, 1u);  // only at the end
+  EXPECT_EQ(r.link.watchdog_trips, 0u);
   EXPECT_GE(r.telemetry.ticks, r.link.motion_accepted);
 }
 

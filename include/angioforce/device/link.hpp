@@ -27,7 +27,7 @@ struct LinkStats {
   std::uint64_t bad_payload = 0;    ///< right size but not finite / inconsistent: rejected
   std::uint64_t not_connected = 0;  ///< motion before a handshake: ignored
   std::uint64_t sequence_gaps = 0;  ///< frames the device sent that never arrived
-  std::uint64_t handshakes = 0;
+  std::uint64_t handshakes = 0;     ///< transitions to connected
   std::uint64_t watchdog_trips = 0;
   std::uint64_t faults_received = 0;
   std::uint64_t tx_failed = 0;  ///< frames the transport could not take
