@@ -136,6 +136,8 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
   } catch (const MeshError& e) {
     throw InputError(e.what());
   }
+  info.report = ps.report;
+  info.open_ends = ps.open_ends;
   const int n_ends = static_cast<int>(ps.open_ends.size());
   if (n_ends == 0) {
     throw InputError(sfile.string() +
