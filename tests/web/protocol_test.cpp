@@ -240,7 +240,7 @@ TEST(ErrorMessage, EscapesInvalidUtf8) {
   EXPECT_EQ(j["count"], 3);
 }
 
-TEST(Metrics, JsonAndCsvCarryTheSameValues) {
+TEST(MetricsMessage, JsonAndCsvCarryTheSameValues) {
   SessionMetrics m;
   m.procedure_time = 61.5;
   m.tip_path_length = 0.412;
@@ -269,7 +269,7 @@ TEST(Metrics, JsonAndCsvCarryTheSameValues) {
   EXPECT_EQ(msg["metrics"]["wall_contacts"], 14);
 }
 
-TEST(Scene, CarriesBranchesAndOnlyValidTriangles) {
+TEST(SceneMessage, CarriesBranchesAndOnlyValidTriangles) {
   SceneInfo s;
   s.generation = 4;
   s.scenario_name = "aortic-arch";
@@ -295,7 +295,7 @@ TEST(Scene, CarriesBranchesAndOnlyValidTriangles) {
   EXPECT_EQ(j["instrument_radius"], 0.45e-3);
 }
 
-TEST(Hello, ListsScenariosAndTheStateFields) {
+TEST(HelloMessage, ListsScenariosAndTheStateFields) {
   const json j = json::parse(encode_hello(kScenarios, 50.0));
   EXPECT_EQ(j["type"], "hello");
   EXPECT_EQ(j["version"], kProtocolVersion);

@@ -26,7 +26,7 @@ using tcp = asio::ip::tcp;
 using nlohmann::json;
 using namespace std::chrono_literals;
 
-struct Fixture : ::testing::Test {
+struct WebServer : ::testing::Test {
   test::AssetTree assets;
   test::FakeLiveSession session;
   std::unique_ptr<Server> server;
@@ -97,7 +97,7 @@ int status_of(const std::string& response) {
   return response.size() > 12 ? std::stoi(response.substr(9, 3)) : -1;
 }
 
-TEST_F(Fixture, ServesAssetsWithTheirContentType) {
+TEST_F(WebServer, ServesAssetsWithTheirContentType) {
   std::string r = get("/");
   EXPECT_EQ(status_of(r), 200);
   EXPECT_NE(r.find("Content-Type: text/html; charset=utf-8"), std::string::npos);
@@ -112,7 +112,7 @@ TEST_F(Fixture, ServesAssetsWithTheirContentType) {
   EXPECT_EQ(r.find("body{}"), std::string::npos);  // HEAD: no body
 }
 
-TEST_F(Fixture, ServesNothingOutsideTheAssetFolder) {
+TEST_F(WebServer, ServesNothingOutsideTheAssetFolder) {
   for (const char* target :
        {"/../secret.txt", "/%2e%2e/secret.txt", "/%2E%2E%2Fsecret.txt", "/js/../../secret.txt",
         "/link-out", "/dir-out/secret.txt", "/..%5csecret.txt", "/.env",
@@ -129,7 +129,7 @@ TEST_F(Fixture, ServesNothingOutsideTheAssetFolder) {
   EXPECT_EQ(status_of(get("*")), 400);
 }
 
-TEST_F(Fixture, RefusesOtherMethodsHostsAndGarbage) {
+TEST_F(WebServer, RefusesOtherMethodsHostsAndGarbage) {
   std::string r = get("/", "POST");
   EXPECT_EQ(status_of(r), 405);
   EXPECT_NE(r.find("Allow: GET, HEAD"), std::string::npos);
@@ -148,7 +148,7 @@ TEST_F(Fixture, RefusesOtherMethodsHostsAndGarbage) {
   EXPECT_EQ(status_of(get("/")), 200);
 }
 
-TEST_F(Fixture, ApiReportsStateAndMetrics) {
+TEST_F(WebServer, ApiReportsStateAndMetrics) {
   std::string r = get("/api/state");
   ASSERT_EQ(status_of(r), 200);
   const json state = json::parse(r.substr(r.find("\r\n\r\n") + 4));
@@ -165,7 +165,7 @@ TEST_F(Fixture, ApiReportsStateAndMetrics) {
   EXPECT_NE(r.find("\"aortic-arch\","), std::string::npos);
 }
 
-TEST_F(Fixture, StreamsHelloSceneAndStateAtTheConfiguredRate) {
+TEST_F(WebServer, StreamsHelloSceneAndStateAtTheConfiguredRate) {
   auto c = connect_ws();
   const json hello = next_text(*c);
   EXPECT_EQ(hello["type"], "hello");
@@ -193,7 +193,7 @@ TEST_F(Fixture, StreamsHelloSceneAndStateAtTheConfiguredRate) {
   EXPECT_LE(frames, 110);
 }
 
-TEST_F(Fixture, ForwardsValidCommandsToTheSession) {
+TEST_F(WebServer, ForwardsValidCommandsToTheSession) {
   auto c = connect_ws();
   EXPECT_EQ(next_of_type(*c, "scene")["scenario"], "aortic-arch");
   c->ws.text(true);
@@ -220,7 +220,7 @@ TEST_F(Fixture, ForwardsValidCommandsToTheSession) {
   EXPECT_EQ(posted[2].type, UiCommand::Type::kPause);
 }
 
-TEST_F(Fixture, MalformedMessagesGetAnErrorAndNeverReachTheLoop) {
+TEST_F(WebServer, MalformedMessagesGetAnErrorAndNeverReachTheLoop) {
   auto c = connect_ws();
   const std::uint64_t ticks_before = session.ticks;
   const std::vector<std::string> bad{
@@ -249,7 +249,7 @@ TEST_F(Fixture, MalformedMessagesGetAnErrorAndNeverReachTheLoop) {
   EXPECT_LT(session.worst_gap_s, 0.25);
 }
 
-TEST_F(Fixture, TooManyMalformedMessagesCloseTheConnection) {
+TEST_F(WebServer, TooManyMalformedMessagesCloseTheConnection) {
   auto c = connect_ws();
   c->ws.text(true);
   for (int i = 0; i < 8; ++i) c->ws.write(asio::buffer(std::string("{")));
@@ -263,7 +263,7 @@ TEST_F(Fixture, TooManyMalformedMessagesCloseTheConnection) {
   EXPECT_EQ(session.n_post, 0u);
 }
 
-TEST_F(Fixture, OversizeFramesAreRefusedAndTheServerCarriesOn) {
+TEST_F(WebServer, OversizeFramesAreRefusedAndTheServerCarriesOn) {
   auto c = connect_ws();
   c->ws.text(true);
   c->ws.write(asio::buffer(std::string(64 * 1024, 'x')));
@@ -285,14 +285,14 @@ TEST_F(Fixture, OversizeFramesAreRefusedAndTheServerCarriesOn) {
   EXPECT_EQ(status_of(get("/")), 200);
 }
 
-TEST_F(Fixture, RefusesWebSocketsFromOtherOrigins) {
+TEST_F(WebServer, RefusesWebSocketsFromOtherOrigins) {
   EXPECT_THROW(connect_ws("http://evil.example"), boost::system::system_error);
   auto ok = connect_ws("http://" + host());
   EXPECT_EQ(next_text(*ok)["type"], "hello");
   EXPECT_EQ(server->stats().ws_rejected, 1u);
 }
 
-TEST_F(Fixture, AClientLeavingWithAKeyHeldReleasesIt) {
+TEST_F(WebServer, AClientLeavingWithAKeyHeldReleasesIt) {
   {
     auto c = connect_ws();
     c->ws.text(true);
@@ -308,7 +308,7 @@ TEST_F(Fixture, AClientLeavingWithAKeyHeldReleasesIt) {
   EXPECT_FALSE(posted[1].push || posted[1].pull || posted[1].rotate_ccw || posted[1].rotate_cw);
 }
 
-TEST(Server, ReportsAnAddressItCannotUse) {
+TEST(WebServerLifecycle, ReportsAnAddressItCannotUse) {
   test::FakeLiveSession session(false);
   ServerOptions o;
   o.port = 0;
@@ -324,7 +324,7 @@ TEST(Server, ReportsAnAddressItCannotUse) {
   EXPECT_THROW(Server(session, o), std::runtime_error);
 }
 
-TEST(Server, WithoutClientsItLeavesTheSessionAlone) {
+TEST(WebServerLifecycle, WithoutClientsItLeavesTheSessionAlone) {
   test::FakeLiveSession session;
   ServerOptions o;
   o.port = 0;
