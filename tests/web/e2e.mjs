@@ -55,7 +55,8 @@ const base = `http://${listen}/`;
 let cmd;
 const hasRun = args.angioforce && spawnSync(args.angioforce, ['run', '--help'], { stdio: 'ignore' }).status === 0;
 if (hasRun) {
-  cmd = [args.angioforce, 'run', '--device', 'virtual', '--scenario', 'aortic-arch', '--listen', listen, '--web-dir', args['web-dir']];
+  // 20 mm/s while a key is held: 1 s of the up arrow should advance about 20 mm
+  cmd = [args.angioforce, 'run', '--device', 'virtual', '--scenario', 'aortic-arch', '--key-speed', '0.02', '--listen', listen, '--web-dir', args['web-dir']];
 } else if (args.demo) {
   cmd = [args.demo, '--listen', listen, '--web-dir', args['web-dir']];
 } else {
@@ -206,8 +207,9 @@ try {
   const shownAfter = Number(await page.locator('#m-insertion').textContent());
   const dEngine = (after.insertion - before.insertion) * 1000;
   const dShown = shownAfter - shownBefore;
-  check(dEngine > 5, `engine insertion advanced by ${dEngine.toFixed(1)} mm while the up arrow was held for 1 s`);
-  check(dShown > 5, `page insertion advanced by ${dShown.toFixed(1)} mm (${shownBefore} -> ${shownAfter} mm)`);
+  // lower bound: half the expected 20 mm (key events and the first tick take some time)
+  check(dEngine > 10, `engine insertion advanced by ${dEngine.toFixed(1)} mm while the up arrow was held for 1 s (20 mm/s)`);
+  check(dShown > 10, `page insertion advanced by ${dShown.toFixed(1)} mm (${shownBefore} -> ${shownAfter} mm)`);
   check(Math.abs(shownAfter - after.insertion * 1000) < 1.0, `page shows the engine's insertion (${shownAfter} mm vs ${(after.insertion * 1000).toFixed(2)} mm)`);
   await page.screenshot({ path: path.join(out, 'page-after-push.png') });
 
