@@ -156,14 +156,14 @@ TEST(DeviceSession, WatchdogZeroesTheForceWithinSixtyMillisecondsAndAHandshakeRe
     if (e.sample_index > 1850 && (e.flags & proto::kForceLinkLost) == 0 && e.force != 0.0)
       resumed = true;
   EXPECT_TRUE(resumed);
-  // the device moved 9 mm while away: the engine's input catches up at <= 0.5 m/s
+  // the device moved 9 mm while away: the engine's input catches up at <= 0.2 m/s
   double prev = 0.0, largest = 0.0;
   for (const auto& t : ticks)
     if (t.flags & kTickStepped) {
       largest = std::max(largest, std::abs(t.insertion - prev));
       prev = t.insertion;
     }
-  EXPECT_LE(largest, 0.5e-3 * (1 + 1e-12));
+  EXPECT_LE(largest, 0.2e-3 * (1 + 1e-12));
   EXPECT_GT(largest, 0.03e-3 * 1.5) << "the catch-up should have been needed";
   // the device saw the ramp: the last command before the resume is zero
   double last_before_resume = -1.0;

@@ -59,9 +59,9 @@ struct SessionOptions {
   double watchdog = 0.050;  ///< [s] device link watchdog
   /// device input reaches the engine at most this fast, so that a device that comes back at
   /// another position (after a link loss) is caught up smoothly instead of in one step;
-  /// [m/s] and [rad/s]. Far above hand speeds (DESIGN.md: <= 0.1 m/s), so normal motion passes
+  /// [m/s] and [rad/s]. Above hand speeds (DESIGN.md: <= 0.1 m/s), so normal motion passes
   /// unchanged (and bit for bit).
-  double max_input_speed = 0.5;
+  double max_input_speed = 0.2;
   double max_input_rotation_speed = 50.0;
   /// called on the haptic thread with true just before its first tick and with false after its
   /// last (tests use it to count allocations on that thread); empty: not called
