@@ -63,13 +63,17 @@ void BM_StepAorticArch(benchmark::State& bs) {
 }  // namespace
 
 BENCHMARK(BM_StepBend)
-    ->RangeMultiplier(2)
-    ->Range(50, 400)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(200)
+    ->Arg(400)
     ->Unit(benchmark::kMicrosecond)
     ->Complexity(benchmark::oN);
 BENCHMARK(BM_StepAorticArch)
-    ->RangeMultiplier(2)
-    ->Range(50, 400)
+    ->Arg(50)
+    ->Arg(100)
+    ->Arg(200)
+    ->Arg(400)
     ->Unit(benchmark::kMicrosecond)
     ->Complexity(benchmark::oN);
 BENCHMARK_MAIN();
