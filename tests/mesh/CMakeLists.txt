@@ -12,7 +12,7 @@ target_compile_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefin
                        -fno-sanitize-recover=all -fno-omit-frame-pointer)
 target_link_options(mesh_readers_asan_test PRIVATE -fsanitize=address,undefined)
 
-af_test(mesh_lumen_test SOURCES mesh_lumen_test.cpp DEPS af_mesh)
+af_test(mesh_lumen_test SOURCES mesh_lumen_test.cpp ../common/alloc_counter.cpp DEPS af_mesh)
 
 # the engine on CT anatomy: needs the lead's af_sim library (a placeholder INTERFACE target
 # until it has sources)

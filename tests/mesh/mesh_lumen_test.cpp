@@ -4,34 +4,16 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <new>
 #include <random>
 
+#include "../common/alloc_counter.hpp"
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/mesh/mesh_vessel.hpp"
 #include "angioforce/mesh/polydata.hpp"
-
-// counts heap allocations so that the haptic-path query can be shown to make none (GCC cannot
-// see that the replaced new and delete below pair malloc with free, hence the pragma)
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-static std::atomic<long> g_allocs{0};
-void* operator new(std::size_t n) {
-  ++g_allocs;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace af {
 namespace {
@@ -329,10 +311,12 @@ TEST(MeshLumen, QueriesMatchTheFieldAndTheCenterlineAndAllocateNothing) {
   }
   std::vector<LumenSample> out(pts.size());
   std::vector<std::int32_t> hints(pts.size(), -1);
-  const long before = g_allocs.load();
+  g_allocations = 0;
+  g_counting = true;
   lumen.query_batch(pts, out, hints);
   lumen.query_batch(pts, out, hints);
-  EXPECT_EQ(g_allocs.load(), before);
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const LumenSample& s = out[i];
     EXPECT_GT(s.clearance, 0);

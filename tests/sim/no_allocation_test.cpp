@@ -1,29 +1,11 @@
 // The haptic path allocates nothing: count every global operator new during steps in contact.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
 #include <memory>
-#include <new>
 
+#include "../common/alloc_counter.hpp"
 #include "angioforce/sim/model.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// counting replacements of the global allocation functions (this test binary only)
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace af {
 namespace {
@@ -47,12 +29,14 @@ TEST(Step, AllocatesNothingInContact) {
     step(m, s, w, DeviceInput{q, 0.0});
   }
   ASSERT_GT(s.report.contacts, 0) << "the catheter never touched the bend";
-  const long before = g_allocations.load();
+  g_allocations = 0;
+  g_counting = true;
   for (int j = 0; j < 500; ++j) {
     q += 1e-4;
     step(m, s, w, DeviceInput{q, 0.01 * j});
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
   EXPECT_GT(s.report.contacts, 0);
 }
 

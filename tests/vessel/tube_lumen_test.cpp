@@ -9,8 +9,7 @@
 #include <vector>
 
 // heap allocation counter of this test executable (alloc_counter.cpp)
-extern std::atomic<bool> g_counting;
-extern std::atomic<long> g_allocations;
+#include "../common/alloc_counter.hpp"
 
 namespace af {
 namespace {
