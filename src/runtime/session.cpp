@@ -168,6 +168,8 @@ void HapticSession::Impl::haptic_main() noexcept {
 
   const double dt = 1.0 / opt.rate;
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / opt.rate));
+  const std::int64_t spin_ns = std::clamp<std::int64_t>(
+      static_cast<std::int64_t>(std::llround(opt.spin_before_deadline * 1e9)), 0, period_ns / 4);
   const std::uint64_t max_ticks =
       opt.duration > 0 && !device_mode
           ? static_cast<std::uint64_t>(std::llround(opt.duration * opt.rate))
@@ -355,8 +357,12 @@ void HapticSession::Impl::haptic_main() noexcept {
         ppoll(&p, p.fd >= 0 ? 1 : 0, &ts, nullptr);
       }
     } else {
-      const timespec ts = to_timespec(deadline);
+      // sleep to shortly before the deadline, then spin the rest: the wake-up latency of the
+      // timer lands in the spin instead of in the period
+      const timespec ts = to_timespec(deadline - spin_ns);
       while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      while (mono_ns() < deadline && !stop_flag.load(std::memory_order_relaxed)) {
       }
     }
     const std::int64_t now = mono_ns();

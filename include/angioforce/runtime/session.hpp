@@ -53,6 +53,10 @@ struct SessionOptions {
   FeedbackForce feedback = FeedbackForce::kFused;
   SafetyLimits safety;   ///< clamps are min(these, the device's declared maxima)
   bool realtime = true;  ///< try SCHED_FIFO (warns through `log` when refused)
+  /// [s] virtual device: sleep until this long before each deadline, then spin on the clock,
+  /// so that the timer's wake-up latency does not become period jitter; at most a quarter of
+  /// the period is spun. 0 sleeps to the deadline.
+  double spin_before_deadline = 100e-6;
   bool start_paused = false;
   /// where the library's messages go (any thread); empty: dropped
   std::function<void(LogLevel, const std::string&)> log;
