@@ -169,6 +169,27 @@ const CenterlineTree& MeshLumen::centerline() const noexcept { return tree_; }
 
 void MeshLumen::bounds(Vec3& lo, Vec3& hi) const noexcept { field_->bounds(lo, hi); }
 
+void MeshLumen::set_display_surface(const TriangleMesh& mesh) {
+  display_xyz_.clear();
+  display_xyz_.reserve(3 * mesh.vertices.size());
+  for (const Vec3& v : mesh.vertices) {
+    display_xyz_.push_back(static_cast<float>(v.x()));
+    display_xyz_.push_back(static_cast<float>(v.y()));
+    display_xyz_.push_back(static_cast<float>(v.z()));
+  }
+  display_triangles_.clear();
+  display_triangles_.reserve(3 * mesh.triangles.size());
+  for (const auto& t : mesh.triangles) {
+    for (const int i : t) display_triangles_.push_back(static_cast<std::uint32_t>(i));
+  }
+}
+
+void MeshLumen::display_surface(std::vector<float>& xyz,
+                                std::vector<std::uint32_t>& triangles) const {
+  xyz = display_xyz_;
+  triangles = display_triangles_;
+}
+
 std::size_t MeshLumen::centerline_index_bytes() const noexcept {
   return index_->segs.capacity() * sizeof(Index::Seg) +
          index_->start.capacity() * sizeof(std::uint32_t) +

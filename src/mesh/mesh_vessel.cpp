@@ -225,6 +225,7 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
   try {
     CenterlineTree tree = build_centerline_tree(paths, topt, ps.open_ends);
     lumen = std::make_shared<MeshLumen>(field, std::move(tree));
+    lumen->set_display_surface(ps.mesh);
   } catch (const std::exception& e) {
     throw InputError((centerline.empty() ? sfile.string() : (base_dir / centerline).string()) +
                      ": centerline tree: " + e.what());

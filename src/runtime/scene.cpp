@@ -34,7 +34,10 @@ std::unique_ptr<Scene> build_scene(const SceneSpec& spec, const std::string& dev
   info->scenario_name = sc->scenario.name;
   info->device_name = device_name;
   info->instrument_radius = sc->model.spec.instrument.radius;
-  if (sc->model.spec.lumen) info->centerline = sc->model.spec.lumen->centerline();
+  if (sc->model.spec.lumen) {
+    info->centerline = sc->model.spec.lumen->centerline();
+    sc->model.spec.lumen->display_surface(info->surface_vertices, info->surface_triangles);
+  }
   info->max_deformation = sc->model.spec.forces.collision.max_deformation;
   sc->info = std::move(info);
   nlohmann::json j = scene_spec_to_json(spec);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -423,6 +424,28 @@ TEST(LoadMeshVessel, KeysAreValidated) {
   j = aorta_json(false);
   j["surface"] = "abdominal-aorta-vmtk/aorta-surface.stl";
   EXPECT_NE(error_of(j).find("no open ends"), std::string::npos) << error_of(j);
+}
+
+TEST(MeshLumen, GivesItsCleanedSurfaceForDisplay) {
+  // the training view draws the segmented wall: the welded surface of the data README
+  const json j = {{"type", "mesh"},
+                  {"surface", "abdominal-aorta-vmtk/aorta-surface-open-ends.stl"},
+                  {"units", "mm"}};
+  const MeshVessel mv = load_mesh_vessel(j, std::string(AF_SHARED_DIR) + "/data/vessels/");
+  std::vector<float> xyz;
+  std::vector<std::uint32_t> tri;
+  mv.lumen->display_surface(xyz, tri);
+  EXPECT_EQ(xyz.size(), 3u * 6068u);
+  EXPECT_EQ(tri.size(), 3u * 11887u);
+  for (const std::uint32_t i : tri) ASSERT_LT(i, 6068u);
+  // bounding box of the data README, x 205.6-239.9 mm: the surface is in metres
+  float x_min = xyz[0], x_max = xyz[0];
+  for (std::size_t k = 0; k < xyz.size(); k += 3) {
+    x_min = std::min(x_min, xyz[k]);
+    x_max = std::max(x_max, xyz[k]);
+  }
+  EXPECT_NEAR(x_min, 0.2056, 0.0002);
+  EXPECT_NEAR(x_max, 0.2399, 0.0002);
 }
 
 }  // namespace

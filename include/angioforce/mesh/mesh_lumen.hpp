@@ -88,8 +88,15 @@ class MeshLumen final : public Lumen {
   const SurfaceField& field() const noexcept { return *field_; }
   std::size_t centerline_index_bytes() const noexcept;
 
+  /// Keeps a copy of `mesh` [m] (the cleaned, uncapped surface) for display_surface.
+  void set_display_surface(const TriangleMesh& mesh);
+  void display_surface(std::vector<float>& xyz,
+                       std::vector<std::uint32_t>& triangles) const override;
+
  private:
   struct Index;
+  std::vector<float> display_xyz_;  ///< [m]
+  std::vector<std::uint32_t> display_triangles_;
   std::shared_ptr<const SurfaceField> field_;
   CenterlineTree tree_;
   std::unique_ptr<Index> index_;

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "angioforce/math.hpp"
 #include "angioforce/vessel/centerline.hpp"
@@ -20,10 +21,10 @@ struct LumenSample {
   Vec3 n_wall = Vec3::UnitX();
   /// nearest centerline place
   int branch_index = 0;
-  double arc_length = 0.0;        ///< [m] along that branch from its first point
-  Vec3 tangent = Vec3::UnitX();   ///< unit centerline tangent, in the branch's point order
-  double radius = 0.0;            ///< [m] local lumen radius R
-  double wall_thickness = 0.0;    ///< [m] local wall thickness X
+  double arc_length = 0.0;       ///< [m] along that branch from its first point
+  Vec3 tangent = Vec3::UnitX();  ///< unit centerline tangent, in the branch's point order
+  double radius = 0.0;           ///< [m] local lumen radius R
+  double wall_thickness = 0.0;   ///< [m] local wall thickness X
   /// [m^3/s] signed flow along `tangent` (flow_rate * flow_direction of the branch)
   double flow_along_tangent = 0.0;
 };
@@ -46,6 +47,15 @@ class Lumen {
   /// Axis-aligned bounding box of the lumen [m].
   virtual void bounds(Vec3& lo, Vec3& hi) const noexcept = 0;
 
+  /// The wall surface for display [m]: xyz triples and triangle vertex indices. The default has
+  /// none (views then draw tubes from the centerline); CT lumens give their surface. Not for the
+  /// haptic path.
+  virtual void display_surface(std::vector<float>& xyz,
+                               std::vector<std::uint32_t>& triangles) const {
+    xyz.clear();
+    triangles.clear();
+  }
+
   /// Convenience single-point query (not for the haptic path).
   LumenSample query(const Vec3& p) const noexcept {
     LumenSample s;
@@ -59,8 +69,8 @@ class Lumen {
 /// Where and in which direction the instrument enters the vessel: the sheath lies along
 /// -direction behind `point`.
 struct AccessPort {
-  Vec3 point = Vec3::Zero();        ///< [m]
-  Vec3 direction = Vec3::UnitX();   ///< unit, into the vessel
+  Vec3 point = Vec3::Zero();       ///< [m]
+  Vec3 direction = Vec3::UnitX();  ///< unit, into the vessel
 };
 
 }  // namespace af
