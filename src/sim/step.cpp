@@ -355,7 +355,7 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
   for (int i = kq; i < n; ++i) {
     rep.f_blood += w.blood_f[i];
     if (w.viscous_c[i] > 0.0) {
-      const Vec3 vrel = (i < k ? s.v[i] : s.v[i]) - w.blood_v[i];
+      const Vec3 vrel = s.v[i] - w.blood_v[i];
       rep.f_viscous += w.viscous_c[i] * vrel.norm();
     }
   }

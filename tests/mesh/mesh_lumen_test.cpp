@@ -312,12 +312,11 @@ TEST(MeshLumen, QueriesMatchTheFieldAndTheCenterlineAndAllocateNothing) {
   }
   std::vector<LumenSample> out(pts.size());
   std::vector<std::int32_t> hints(pts.size(), -1);
-  g_allocations = 0;
-  g_counting = true;
-  lumen.query_batch(pts, out, hints);
-  lumen.query_batch(pts, out, hints);
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(allocations_during([&] {
+              lumen.query_batch(pts, out, hints);
+              lumen.query_batch(pts, out, hints);
+            }),
+            0);
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const LumenSample& s = out[i];
     EXPECT_GT(s.clearance, 0);

@@ -29,14 +29,13 @@ TEST(Step, AllocatesNothingInContact) {
     step(m, s, w, DeviceInput{q, 0.0});
   }
   ASSERT_GT(s.report.contacts, 0) << "the catheter never touched the bend";
-  g_allocations = 0;
-  g_counting = true;
-  for (int j = 0; j < 500; ++j) {
-    q += 1e-4;
-    step(m, s, w, DeviceInput{q, 0.01 * j});
-  }
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(allocations_during([&] {
+              for (int j = 0; j < 500; ++j) {
+                q += 1e-4;
+                step(m, s, w, DeviceInput{q, 0.01 * j});
+              }
+            }),
+            0);
   EXPECT_GT(s.report.contacts, 0);
 }
 

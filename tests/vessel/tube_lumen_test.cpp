@@ -210,12 +210,11 @@ TEST(QueryBatch, AllocatesNothing) {
   pts.push_back(Vec3(std::nan(""), 0, 0));
   std::vector<LumenSample> out(pts.size());
   std::vector<std::int32_t> hints(pts.size(), -1);
-  g_allocations = 0;
-  g_counting = true;
-  lumen.query_batch(pts, out, hints);
-  lumen.query_batch(pts, out, hints);
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(allocations_during([&] {
+              lumen.query_batch(pts, out, hints);
+              lumen.query_batch(pts, out, hints);
+            }),
+            0);
 }
 
 TEST(QueryBatch, NonFinitePointGivesNonFiniteClearanceWithoutCrashing) {

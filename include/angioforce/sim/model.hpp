@@ -101,7 +101,7 @@ struct State {
   std::vector<Vec3> v;               ///< [m/s] node velocities
   std::vector<double> twist;         ///< [rad] edge rotation angle about its axis (n-1 edges)
   std::vector<double> twist_rate;    ///< [rad/s]
-  std::vector<double> deformation;   ///< [m] last dX per node (for the damping term of eq. 1)
+  std::vector<double> deformation;   ///< [m] last wall deformation dX per node (0: no contact)
   std::vector<std::int32_t> hints;   ///< lumen query hints per node
   std::vector<NodeContact> contact;  ///< last step's per-node contact
   /// [N] user-applied external force per node (tests, magnetic steering); zero by default
@@ -136,8 +136,7 @@ struct Workspace {
 /// wall of thickness `wall_thickness` [m]: the paper's K = E S / X (eq. 2) scaled by
 /// cell_length / (2 r), one paper element being the rod length 2r whose footprint is S = pi r^2
 /// (docs/physics.md §3) [N/m]. The reference engine uses the same mapping.
-double calc_node_wall_stiffness(const Model& m, double wall_thickness,
-                                double cell_length) noexcept;
+double calc_node_wall_stiffness(const Model& m, double wall_thickness, double cell_length) noexcept;
 
 /// Creates the initial state: tip at the access point (insertion 0), rod straight in the sheath.
 State make_state(const Model& m);
