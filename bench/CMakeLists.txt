@@ -4,7 +4,7 @@ function(af_bench name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE af_options ${ARG_DEPS} benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE AF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                             AF_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+                             AF_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 endfunction()
 foreach(b step mesh reference runtime)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${b}.cmake)

@@ -17,7 +17,7 @@ namespace af {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kData = std::string(AF_SHARED_DIR) + "/data/vessels/";
+const std::string kData = std::string(AF_DATA_DIR) + "/vessels/";
 
 nlohmann::json aorta_json(const std::string& surface) {
   return {{"type", "mesh"},

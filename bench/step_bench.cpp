@@ -1,5 +1,5 @@
 // One full engine step (dynamics + contact + four forces + fusion) with the instrument in contact,
-// in the `bend` and `aortic-arch` phantoms, for 50-400 nodes. Target (DESIGN.md §6): <= 50 us
+// in the `bend` and `aortic-arch` phantoms, for 50-400 nodes. Target (docs/architecture.md §6): <= 50 us
 // per step for 200 nodes on one core, cost linear in nodes.
 //   build/bin/bench_step --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>

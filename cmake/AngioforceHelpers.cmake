@@ -14,7 +14,7 @@ function(af_test name)
   target_link_libraries(${name} PRIVATE af_options ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     AF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    AF_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    AF_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     AF_BINARY_DIR="${CMAKE_BINARY_DIR}")
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)

@@ -1,4 +1,4 @@
-# Modules in dependency order (DESIGN.md §1): math <- vessel, instrument <- forces, fusion <- sim
+# Modules in dependency order (docs/architecture.md §1): math <- vessel, instrument <- forces, fusion <- sim
 # <- io, mesh <- reference, calib, device, runtime <- web.
 add_subdirectory(vessel)
 add_subdirectory(instrument)

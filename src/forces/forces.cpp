@@ -46,7 +46,7 @@ double calc_friction_force(double mu, double normal_force, double sliding_speed,
 
 double calc_poiseuille_resistance(double viscosity, double segment_length,
                                   double lumen_radius) noexcept {
-  // R_B = dP / Q = 8 eta l / (pi R^4), eq. (7)-(8) (eq. 9's 4 pi is a misprint, DESIGN.md §3)
+  // R_B = dP / Q = 8 eta l / (pi R^4), eq. (7)-(8) (eq. 9's 4 pi is a misprint, docs/architecture.md §3)
   if (!finite(viscosity) || !finite(segment_length) || !finite(lumen_radius)) return 0.0;
   if (viscosity < 0.0 || segment_length < 0.0 || lumen_radius <= 0.0) return 0.0;
   const double r2 = lumen_radius * lumen_radius;

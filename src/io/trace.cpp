@@ -1,4 +1,4 @@
-// Trace CSV writer and reader (DESIGN.md §3, §7; docs/scenario.md "Trace CSV").
+// Trace CSV writer and reader (docs/architecture.md §3, §7; docs/scenario.md "Trace CSV").
 #include "angioforce/io/trace.hpp"
 
 #include <array>

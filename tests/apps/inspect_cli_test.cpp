@@ -35,7 +35,7 @@ Result inspect(const std::string& args) {
   return r;
 }
 
-const std::string kData = std::string(AF_SHARED_DIR) + "/data/vessels/";
+const std::string kData = std::string(AF_DATA_DIR) + "/vessels/";
 
 TEST(InspectCli, CarotidCountsAndOpenEndsMatchTheDataReadme) {
   const Result r = inspect("'" + kData + "carotid-bifurcation/carotids.stl' --units mm");

@@ -340,7 +340,7 @@ TEST(ScenarioFiles, ShippedFilesStartWithTheSchemaAndLoad) {
 
 TEST(Scenario, MeshVesselKeysGoToTheMeshModuleWithPathsFromTheScenarioDir) {
   TempDir dir;
-  std::filesystem::create_symlink(AF_SHARED_DIR "/data/vessels/carotid-bifurcation/carotids.stl",
+  std::filesystem::create_symlink(AF_DATA_DIR "/vessels/carotid-bifurcation/carotids.stl",
                                   dir.path() / "carotids.stl");
   const std::string path = write_file(dir.file("carotid.json"), R"({
     "vessel": {"type": "mesh", "surface": "carotids.stl", "units": "mm"},

@@ -19,7 +19,7 @@ namespace af {
 namespace {
 
 using nlohmann::json;
-const std::string kData = std::string(AF_SHARED_DIR) + "/data/vessels/";
+const std::string kData = std::string(AF_DATA_DIR) + "/vessels/";
 
 // [m] deepest a node centre may be past the rest wall: max_deformation (3 mm) minus the wire
 // radius (0.44 mm), with 0.25 mm for the give of the stiff wall beyond it

@@ -22,7 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-const std::string kData = std::string(AF_SHARED_DIR) + "/data/vessels/";
+const std::string kData = std::string(AF_DATA_DIR) + "/vessels/";
 const char* kAorta = "abdominal-aorta-vmtk/aorta-surface-open-ends.stl";
 const char* kAortaCl = "abdominal-aorta-vmtk/aorta-centerline.vtp";
 const char* kCarotid = "carotid-bifurcation/carotids.stl";
@@ -430,7 +430,7 @@ TEST(MeshLumen, GivesItsCleanedSurfaceForDisplay) {
   const json j = {{"type", "mesh"},
                   {"surface", "abdominal-aorta-vmtk/aorta-surface-open-ends.stl"},
                   {"units", "mm"}};
-  const MeshVessel mv = load_mesh_vessel(j, std::string(AF_SHARED_DIR) + "/data/vessels/");
+  const MeshVessel mv = load_mesh_vessel(j, std::string(AF_DATA_DIR) + "/vessels/");
   std::vector<float> xyz;
   std::vector<std::uint32_t> tri;
   mv.lumen->display_surface(xyz, tri);

@@ -26,7 +26,7 @@ fs::path tmp_dir() {
 }
 
 std::string shared(const std::string& rel) {
-  return std::string(AF_SHARED_DIR) + "/data/vessels/" + rel;
+  return std::string(AF_DATA_DIR) + "/vessels/" + rel;
 }
 
 // an open tube along z: n_around x n_along quads split into triangles, wound so that normals

@@ -1,6 +1,6 @@
 #pragma once
 /// Calibration of the fusion weights against reference traces (paper §IV.B-V, eq. 14-16;
-/// DESIGN.md §4; docs/calibration.md). The pipeline:
+/// docs/architecture.md §4; docs/calibration.md). The pipeline:
 ///   reference trace (MuJoCo, Adams, SOFA or a bench sensor) -> its trajectory -> our engine
 ///   -> our components resampled onto the reference's time base -> per-component mean squared
 ///   error sigma_i^2 -> weights W_i (eq. 16), sigma^2_min (eq. 15), least-squares gains

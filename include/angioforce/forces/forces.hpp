@@ -1,6 +1,6 @@
 #pragma once
 /// The paper's four seed force models (§III), as pure functions of one contact element or one
-/// immersed tube segment. Everything in SI. DESIGN.md §3 explains how we read the paper.
+/// immersed tube segment. Everything in SI. docs/architecture.md §3 explains how we read the paper.
 ///
 /// All functions are pure, noexcept and allocation-free (haptic path). Input without physical
 /// meaning returns 0 rather than NaN or an error: any non-finite argument, a negative modulus,

@@ -1,5 +1,5 @@
 #pragma once
-/// Trace CSV: the columns of DESIGN.md §3, in SI. Written atomically (temp file + rename) so a
+/// Trace CSV: the columns of docs/architecture.md §3, in SI. Written atomically (temp file + rename) so a
 /// failed run never leaves a half-written output.
 
 #include <string>

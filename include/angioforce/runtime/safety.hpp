@@ -1,5 +1,5 @@
 #pragma once
-/// The safety layer between the engine and the device, always on (DESIGN.md §5): finite check,
+/// The safety layer between the engine and the device, always on (docs/architecture.md §5): finite check,
 /// clamp to the declared maxima, slew-rate limit, and a ramp to zero when the link is lost.
 /// noexcept, allocation-free: runs on the haptic thread.
 

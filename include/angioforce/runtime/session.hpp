@@ -63,7 +63,7 @@ struct SessionOptions {
   double watchdog = 0.050;  ///< [s] device link watchdog
   /// device input reaches the engine at most this fast, so that a device that comes back at
   /// another position (after a link loss) is caught up smoothly instead of in one step;
-  /// [m/s] and [rad/s]. Above hand speeds (DESIGN.md: <= 0.1 m/s), so normal motion passes
+  /// [m/s] and [rad/s]. Above hand speeds (docs/architecture.md: <= 0.1 m/s), so normal motion passes
   /// unchanged (and bit for bit).
   double max_input_speed = 0.2;
   double max_input_rotation_speed = 50.0;

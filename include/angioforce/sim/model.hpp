@@ -1,6 +1,6 @@
 #pragma once
 /// The engine's static model, dynamic state and scratch workspace (MuJoCo/Drake split), and the
-/// step function that advances them. DESIGN.md §2.
+/// step function that advances them. docs/architecture.md §2.
 
 #include <array>
 #include <cstdint>
@@ -63,7 +63,7 @@ enum StepEvent : std::uint32_t {
   kEventInputRejected = 1u << 2,         ///< input not finite or out of range; previous kept
 };
 
-/// What one step reports (DESIGN.md §3). Forces [N], torque [N m], lengths [m].
+/// What one step reports (docs/architecture.md §3). Forces [N], torque [N m], lengths [m].
 struct StepReport {
   double t = 0.0;
   double insertion = 0.0;
