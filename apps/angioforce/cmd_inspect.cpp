@@ -44,17 +44,7 @@ void print_surface(const MeshVesselInfo& info) {
   }
 }
 
-void print_lumen(const MeshVesselInfo& info, const MeshVessel& mv) {
-  std::printf(
-      "access:     open end %d, point (%.2f, %.2f, %.2f) mm, direction (%.3f, %.3f, %.3f)\n",
-      info.access_end, mv.access.point.x() * 1e3, mv.access.point.y() * 1e3,
-      mv.access.point.z() * 1e3, mv.access.direction.x(), mv.access.direction.y(),
-      mv.access.direction.z());
-  std::printf("inlet:      open end %d\n", info.inlet_end);
-  std::printf("centerline: %s\n", info.centerline_file.empty()
-                                      ? "computed from the surface (maximal wall clearance)"
-                                      : info.centerline_file.string().c_str());
-  const CenterlineTree& tree = mv.lumen->centerline();
+void print_branches(const CenterlineTree& tree) {
   std::printf("branches:   %zu (index name parent: length, radius min-max, flow)\n",
               tree.branches.size());
   for (std::size_t b = 0; b < tree.branches.size(); ++b) {
@@ -69,6 +59,20 @@ void print_lumen(const MeshVesselInfo& info, const MeshVessel& mv) {
                 br.flow_rate * 60000.0,
                 br.flow_rate > 0 ? (br.flow_direction > 0 ? "(start->end)" : "(end->start)") : "");
   }
+}
+
+void print_lumen(const MeshVesselInfo& info, const MeshVessel& mv) {
+  std::printf(
+      "access:     open end %d, point (%.2f, %.2f, %.2f) mm, direction (%.3f, %.3f, %.3f)\n",
+      info.access_end, mv.access.point.x() * 1e3, mv.access.point.y() * 1e3,
+      mv.access.point.z() * 1e3, mv.access.direction.x(), mv.access.direction.y(),
+      mv.access.direction.z());
+  std::printf("inlet:      open end %d\n", info.inlet_end);
+  if (info.centerline_files.empty()) {
+    std::printf("centerline: computed from the surface (maximal wall clearance)\n");
+  }
+  for (const auto& f : info.centerline_files) std::printf("centerline: %s\n", f.string().c_str());
+  print_branches(mv.lumen->centerline());
   const auto& s = info.sdf;
   std::printf(
       "distance field: %.3f mm grid, %d x %d x %d bricks of 8^3 cells, %zu fine; %.2f MB "
@@ -78,7 +82,23 @@ void print_lumen(const MeshVesselInfo& info, const MeshVessel& mv) {
   std::printf("loaded in:  %.2f s (distance field %.2f s)\n", info.load_seconds, s.build_seconds);
 }
 
+// a built-in scenario (procedural vessel): its centerline tree, the branch names of `tip_branch`
+void run_builtin(const std::string& name) {
+  const Scenario sc = load_scenario(name);
+  std::printf("scenario:   %s (built-in): %s\n", sc.name.c_str(), sc.description.c_str());
+  std::printf("vessel:     %s (procedural)\n",
+              sc.json.at("vessel").value("type", std::string("?")).c_str());
+  print_branches(sc.spec.lumen->centerline());
+}
+
 void run(const std::string& path, const std::string& units, bool units_given) {
+  for (const auto& [name, description] : builtin_scenarios()) {
+    if (name == path && !fs::exists(path)) {
+      if (units_given) throw std::runtime_error("--units is for a mesh file, not for " + path);
+      run_builtin(path);
+      return;
+    }
+  }
   nlohmann::json vessel;
   fs::path base;
   std::string ext = fs::path(path).extension().string();
@@ -134,11 +154,13 @@ void run(const std::string& path, const std::string& units, bool units_given) {
 void register_inspect(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "inspect",
-      "Show what a CT surface (STL/OBJ/VTP) or a mesh scenario contains: counts, "
-      "bounds, open ends, centerline branches, warnings");
+      "Show what a CT surface (STL/OBJ/VTP), a mesh scenario or a built-in scenario "
+      "contains: counts, bounds, open ends, centerline branches, warnings");
   auto path = std::make_shared<std::string>();
   auto units = std::make_shared<std::string>("mm");
-  cmd->add_option("path", *path, "surface file (.stl, .obj, .vtp) or scenario (.json)")->required();
+  cmd->add_option("path", *path,
+                  "surface file (.stl, .obj, .vtp), scenario (.json) or built-in scenario name")
+      ->required();
   auto* u = cmd->add_option("--units", *units,
                             "units of a surface file's coordinates (mm or m; "
                             "default mm)");

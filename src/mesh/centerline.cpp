@@ -311,7 +311,7 @@ CenterlinePaths centerline_paths_from_lines(const SurfaceField& f,
   for (std::size_t l = 0; l < lines.size(); ++l) {
     if (!has_r) radius[l].assign(lines[l].size(), 0.0);
   }
-  // clip both ends of each line at the nearest open end's plane (VMTK lines overrun them)
+  // clip both ends of each line where it leaves through an open end (VMTK lines overrun them)
   auto nearest_end = [&](const Vec3& p, double& d) {
     int best = -1;
     d = 1e300;
@@ -325,32 +325,35 @@ CenterlinePaths centerline_paths_from_lines(const SurfaceField& f,
     return best;
   };
   auto clip_tail = [&](std::vector<Vec3>& pts, std::vector<double>& r) {
+    // the crossing nearest the tail of an open end's disc, outward: cut there, however far the
+    // line runs on past the end (the disc: the end's plane within 1.5 of its largest radius)
+    for (std::size_t i = pts.size() - 1; i >= 1; --i) {
+      const Vec3 a = pts[i - 1], b = pts[i];
+      for (const OpenEnd& oe : ends) {
+        const double sa = (a - oe.center).dot(oe.normal), sb = (b - oe.center).dot(oe.normal);
+        if (!(sa <= 0 && sb > 0)) continue;
+        const double u = sa / (sa - sb);
+        const Vec3 x = a + u * (b - a);
+        if ((x - oe.center).norm() > 1.5 * std::max(oe.max_radius, oe.radius)) continue;
+        const double rx = r[i - 1] + u * (r[i] - r[i - 1]);
+        pts.resize(i + 1);
+        r.resize(i + 1);
+        pts[i] = x;
+        r[i] = rx;
+        return;
+      }
+    }
+    // no crossing: a tail that stops short of a nearby end's plane (e.g. a VMTK source point) is
+    // extended onto that plane
     double d;
     const int e = nearest_end(pts.back(), d);
     if (e < 0 || d > 3 * ends[e].radius) return;
     const OpenEnd& oe = ends[e];
-    auto s = [&](const Vec3& p) { return (p - oe.center).dot(oe.normal); };
-    if (s(pts.back()) <= 0) {
-      // ends short of the end's plane (e.g. a VMTK source point): extend it onto the plane
-      const double gap = -s(pts.back());
-      if (gap > 1e-6 && gap < 2 * oe.radius) {
-        pts.push_back(pts.back() + gap * oe.normal);
-        r.push_back(r.back());
-      }
-      return;
+    const double gap = -(pts.back() - oe.center).dot(oe.normal);
+    if (gap > 1e-6 && gap < 2 * oe.radius) {
+      pts.push_back(pts.back() + gap * oe.normal);
+      r.push_back(r.back());
     }
-    while (pts.size() >= 2 && s(pts[pts.size() - 2]) > 0 &&
-           (pts[pts.size() - 2] - oe.center).norm() < 3 * oe.radius) {
-      pts.pop_back();
-      r.pop_back();
-    }
-    if (pts.size() < 2) return;
-    const Vec3 a = pts[pts.size() - 2], b = pts.back();
-    const double sa = s(a), sb = s(b);
-    if (sa > 0) return;
-    const double u = sa / (sa - sb);
-    pts.back() = a + u * (b - a);
-    r.back() = r[r.size() - 2] + u * (r.back() - r[r.size() - 2]);
   };
   std::vector<std::array<int, 2>> line_ends;
   for (std::size_t l = 0; l < lines.size(); ++l) {

@@ -31,6 +31,27 @@ double number(const json& v, const char* key, double def, double lo, double hi) 
   return d;
 }
 
+// "centerline": one file, or a list of files (VMTK writes one per network), each a path
+std::vector<std::string> centerline_keys(const json& v) {
+  if (!v.contains("centerline")) return {};
+  const json& c = v.at("centerline");
+  std::vector<std::string> out;
+  if (c.is_string()) {
+    out.push_back(c.get<std::string>());
+  } else if (c.is_array() && !c.empty() && c.size() <= 64) {
+    for (const json& x : c) {
+      if (!x.is_string()) bad("centerline", "must be a file name or a list of 1-64 file names");
+      out.push_back(x.get<std::string>());
+    }
+  } else {
+    bad("centerline", "must be a file name or a list of 1-64 file names");
+  }
+  for (const std::string& f : out) {
+    if (f.empty()) bad("centerline", "names an empty file name");
+  }
+  return out;
+}
+
 std::string string_key(const json& v, const char* key, bool required) {
   if (!v.contains(key)) {
     if (required) bad(key, "is required");
@@ -102,7 +123,7 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
   }
   if (string_key(v, "type", false) != "mesh" && v.contains("type")) bad("type", "must be \"mesh\"");
   const std::string surface = string_key(v, "surface", true);
-  const std::string centerline = string_key(v, "centerline", false);
+  const std::vector<std::string> centerlines = centerline_keys(v);
   const std::string units = string_key(v, "units", true);
   double scale = 0;
   if (units == "mm") {
@@ -198,19 +219,30 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
   info.sdf_resolution = fopt.resolution;
   info.sdf = field->stats();
   CenterlinePaths paths;
-  if (!centerline.empty()) {
-    const std::filesystem::path cfile = base_dir / centerline;
-    info.centerline_file = cfile;
+  std::string centerline_name;  // the files, for messages
+  if (!centerlines.empty()) {
     try {
-      Polylines pl = read_centerline(cfile);
-      for (auto& line : pl.lines) {
-        for (Vec3& p : line) p *= scale;
+      // every file's lines, in file order, in metres
+      std::vector<std::vector<Vec3>> lines;
+      std::vector<std::vector<double>> radius;
+      for (const std::string& c : centerlines) {
+        const std::filesystem::path cfile = base_dir / c;
+        info.centerline_files.push_back(cfile);
+        centerline_name += (centerline_name.empty() ? "" : " + ") + cfile.string();
+        Polylines pl = read_centerline(cfile);
+        // a file without a radius column gives radius 0: filled from the wall clearance
+        const bool has_r = !pl.radius.empty();
+        for (std::size_t l = 0; l < pl.lines.size(); ++l) {
+          for (Vec3& p : pl.lines[l]) p *= scale;
+          std::vector<double> r =
+              has_r ? std::move(pl.radius[l]) : std::vector<double>(pl.lines[l].size(), 0.0);
+          for (double& x : r) x *= scale;
+          lines.push_back(std::move(pl.lines[l]));
+          radius.push_back(std::move(r));
+        }
       }
-      for (auto& r : pl.radius) {
-        for (double& x : r) x *= scale;
-      }
-      paths = centerline_paths_from_lines(*field, std::move(pl.lines), std::move(pl.radius),
-                                          access_end, cfile.string());
+      paths = centerline_paths_from_lines(*field, std::move(lines), std::move(radius), access_end,
+                                          centerline_name);
     } catch (const MeshError& e) {
       throw InputError(e.what());
     }
@@ -227,7 +259,7 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
     lumen = std::make_shared<MeshLumen>(field, std::move(tree));
     lumen->set_display_surface(ps.mesh);
   } catch (const std::exception& e) {
-    throw InputError((centerline.empty() ? sfile.string() : (base_dir / centerline).string()) +
+    throw InputError((centerline_name.empty() ? sfile.string() : centerline_name) +
                      ": centerline tree: " + e.what());
   }
   info.centerline_index_bytes = static_cast<double>(lumen->centerline_index_bytes());

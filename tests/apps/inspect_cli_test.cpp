@@ -58,6 +58,18 @@ TEST(InspectCli, AortaCountsMatchTheDataReadme) {
   EXPECT_NE(r.out.find("open ends:  3"), std::string::npos) << r.out;
 }
 
+TEST(InspectCli, BuiltInScenarioNamesAreAcceptedAndListTheirBranches) {
+  // like `simulate`, a built-in name is not a file with no extension
+  const Result r = inspect("aortic-arch");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("aortic-arch (built-in)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("left-common-carotid"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("brachiocephalic-trunk"), std::string::npos) << r.out;
+  const Result u = inspect("aortic-arch --units mm");
+  EXPECT_EQ(u.code, 1);
+  EXPECT_NE(u.err.find("--units is for a mesh file"), std::string::npos) << u.err;
+}
+
 TEST(InspectCli, MissingFileIsOneLineErrorNamingIt) {
   const Result r = inspect("/nonexistent/vessel.stl --units mm");
   EXPECT_EQ(r.code, 1);

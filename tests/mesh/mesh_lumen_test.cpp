@@ -234,6 +234,120 @@ TEST(Centerline, SuppliedVmtkLineIsClippedAndReRootedAtTheAccess) {
   EXPECT_NEAR(rmax, 7.58e-3, 0.02e-3);
 }
 
+std::string error_of(const json& j) {
+  try {
+    load_mesh_vessel(j, kData);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// writes lines [mm] with their radius [mm] as a centerline CSV (docs/ct-anatomy.md)
+void write_centerline_csv(const fs::path& csv, const std::vector<std::vector<Vec3>>& lines,
+                          const std::vector<std::vector<double>>& radius) {
+  std::ofstream f(csv);
+  f.precision(17);
+  f << "x,y,z,radius,line\n";
+  for (std::size_t l = 0; l < lines.size(); ++l) {
+    for (std::size_t i = 0; i < lines[l].size(); ++i) {
+      const Vec3& p = lines[l][i];
+      f << p.x() << ',' << p.y() << ',' << p.z() << ',' << radius[l][i] << ',' << l << '\n';
+    }
+  }
+}
+
+// both ends of every supplied line must end on an open end's plane, the root at the access
+void expect_clipped_to_the_ends(const Loaded& l) {
+  const CenterlineTree& tree = l.vessel.lumen->centerline();
+  ASSERT_EQ(tree.branches.size(), 3u);
+  const auto& ends = l.info.open_ends;
+  EXPECT_LT((tree.branches[0].points.front() - ends[kLeftIliac].center).norm(), 1.5e-3);
+  for (int b : {1, 2}) {
+    const Vec3 q = tree.branches[b].points.back();
+    double plane = 1e300;
+    for (int e : {0, 1})
+      plane = std::min(plane, std::abs((q - ends[e].center).dot(ends[e].normal)));
+    EXPECT_LT(plane, 1e-6) << "branch " << b << " does not end on an open end's plane";
+  }
+  EXPECT_LE(against_vmtk(l.info, tree).mean, 0.05e-3);
+}
+
+TEST(Centerline, OverrunsOfZeroToTenRadiiPastTheOpenEndsAreClipped) {
+  // real VMTK lines can run far past an open end (38 mm on a thoracic aorta): extend both ends
+  // of the aorta's lines straight on by k radii of the nearest end, and expect the same tree
+  const Loaded& base = load(aorta_json(false));
+  const auto& ends = base.info.open_ends;
+  const Polylines pl = read_centerline(kData + kAortaCl);
+  const fs::path dir = fs::path(AF_BINARY_DIR) / "tests-mesh-tmp" / "overrun";
+  fs::create_directories(dir);
+  for (int k : {0, 1, 3, 5, 10}) {
+    SCOPED_TRACE("overrun of " + std::to_string(k) + " radii");
+    auto lines = pl.lines;
+    auto radius = pl.radius;
+    for (std::size_t li = 0; li < lines.size(); ++li) {
+      for (int side = 0; side < 2; ++side) {
+        auto& pts = lines[li];
+        auto& r = radius[li];
+        if (side == 1) {
+          std::reverse(pts.begin(), pts.end());
+          std::reverse(r.begin(), r.end());
+        }
+        double d = 1e300, end_r = 0;
+        for (const auto& e : ends) {
+          const double de = (pts.back() * 1e-3 - e.center).norm();
+          if (de < d) d = de, end_r = e.radius * 1e3;
+        }
+        const Vec3 dir = (pts.back() - pts[pts.size() - 2]).normalized();
+        const Vec3 tail = pts.back();
+        for (double s = 0.5; s <= k * end_r; s += 0.5) {
+          pts.push_back(tail + s * dir);
+          r.push_back(r.back());
+        }
+        if (side == 1) {
+          std::reverse(pts.begin(), pts.end());
+          std::reverse(r.begin(), r.end());
+        }
+      }
+    }
+    const fs::path csv = dir / ("overrun-" + std::to_string(k) + ".csv");
+    write_centerline_csv(csv, lines, radius);
+    json j = aorta_json(false);
+    j["centerline"] = csv.string();
+    expect_clipped_to_the_ends(load(j));
+  }
+}
+
+TEST(Centerline, ALineListFromSeveralFilesGivesTheSameTreeAsOneFile) {
+  // VMTK writes one centerline file per network: the aorta's two lines as two files
+  const Polylines pl = read_centerline(kData + kAortaCl);
+  ASSERT_EQ(pl.lines.size(), 2u);
+  const fs::path dir = fs::path(AF_BINARY_DIR) / "tests-mesh-tmp" / "two-files";
+  fs::create_directories(dir);
+  for (std::size_t l = 0; l < 2; ++l) {
+    write_centerline_csv(dir / ("line" + std::to_string(l) + ".csv"), {pl.lines[l]},
+                         {pl.radius[l]});
+  }
+  json j = aorta_json(false);
+  j["centerline"] = {(dir / "line0.csv").string(), (dir / "line1.csv").string()};
+  const Loaded& two = load(j);
+  expect_clipped_to_the_ends(two);
+  EXPECT_EQ(two.info.centerline_files.size(), 2u);
+  const CenterlineTree& a = two.vessel.lumen->centerline();
+  const CenterlineTree& b = load(aorta_json(true)).vessel.lumen->centerline();
+  ASSERT_EQ(a.branches.size(), b.branches.size());
+  for (std::size_t i = 0; i < a.branches.size(); ++i) {
+    EXPECT_NEAR(branch_length(a.branches[i]), branch_length(b.branches[i]), 1e-9);
+  }
+  // a list must hold file names
+  j["centerline"] = json::array();
+  EXPECT_NE(error_of(j).find("vessel.centerline must be a file name or a list"), std::string::npos)
+      << error_of(j);
+  j["centerline"] = {1, 2};
+  EXPECT_NE(error_of(j).find("vessel.centerline must be a file name or a list"), std::string::npos)
+      << error_of(j);
+}
+
 TEST(Centerline, FlowSplitsByMurraysLawAndIsConserved) {
   const Loaded& l = load(aorta_json(false));
   const CenterlineTree& tree = l.vessel.lumen->centerline();
@@ -364,15 +478,6 @@ TEST(MeshLumen, AccelerationStructureStaysSmall) {
 }
 
 // ---- scenario keys and bad input ----
-
-std::string error_of(const json& j) {
-  try {
-    load_mesh_vessel(j, kData);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 TEST(LoadMeshVessel, CenterlineOutsideTheSurfaceIsAClearError) {
   const fs::path dir = fs::path(AF_BINARY_DIR) / "tests-mesh-tmp" / "outside";

@@ -26,13 +26,13 @@ MeshVessel load_mesh_vessel(const nlohmann::json& vessel, const std::filesystem:
 /// What loading found, for `angioforce inspect` and tests.
 struct MeshVesselInfo {
   std::filesystem::path surface_file;
-  std::filesystem::path centerline_file;  ///< empty when computed from the surface
-  std::string units;                      ///< "mm" or "m", as declared
-  SurfaceReport report;                   ///< counts, bounding box [m], warnings
-  std::vector<OpenEnd> open_ends;         ///< [m]
-  int access_end = 0;                     ///< open end the instrument enters
-  int inlet_end = 0;                      ///< open end where the inlet flow enters
-  double sdf_resolution = 0.0;            ///< [m]
+  std::vector<std::filesystem::path> centerline_files;  ///< none when computed from the surface
+  std::string units;                                    ///< "mm" or "m", as declared
+  SurfaceReport report;                                 ///< counts, bounding box [m], warnings
+  std::vector<OpenEnd> open_ends;                       ///< [m]
+  int access_end = 0;                                   ///< open end the instrument enters
+  int inlet_end = 0;                                    ///< open end where the inlet flow enters
+  double sdf_resolution = 0.0;                          ///< [m]
   SurfaceField::Stats sdf;
   double centerline_index_bytes = 0.0;
   double load_seconds = 0.0;  ///< [s] reading, clean-up, field, centerline, index
