@@ -6,6 +6,7 @@
 
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include "angioforce/mesh/mesh_lumen.hpp"
@@ -136,7 +137,7 @@ BENCHMARK(BM_Step200NodesInTheAorta)->Unit(benchmark::kMicrosecond);
 
 // a tube along an aorta-like path (root, arch, descending aorta, iliac) filling a
 // 220 x 134 x 272 mm box, radius 13 -> 5 mm: the acceleration structure's memory
-TriangleMesh aorta_sized_tube(CenterlineTree& tree) {
+TriangleMesh aorta_sized_tube(CenterlineTree& tree, int na = 48) {
   std::vector<Vec3> ctrl = {{208, 60, 150},  {205, 70, 180}, {190, 90, 240}, {150, 110, 255},
                             {110, 100, 200}, {100, 60, 60},  {12, 12, 12}};
   std::vector<double> rad = {13, 13, 12, 11, 10, 8, 5};
@@ -169,7 +170,6 @@ TriangleMesh aorta_sized_tube(CenterlineTree& tree) {
               c.cwiseProduct((target - 2 * Vec3::Constant(r[i])).cwiseQuotient(inner));
   }
   TriangleMesh m;
-  const int na = 48;
   Vec3 t0 = (path[1] - path[0]).normalized();
   Vec3 u = any_orthogonal(t0);
   for (std::size_t i = 0; i < path.size(); ++i) {
@@ -229,6 +229,52 @@ BENCHMARK(BM_AortaSizedAccelerationStructure)
     ->Arg(250)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
+
+// load + preprocess of an arch-sized CT surface: the aorta-sized tube with 104 vertices a ring
+// (97k triangles, 220 x 134 x 272 mm), entered at its small end, with the centerline supplied
+// as a CSV file (arg 0) or computed from the surface (arg 1). Target: <= 5 s for 100k triangles.
+void BM_LoadArchSized(benchmark::State& state) {
+  const bool computed = state.range(0) == 1;
+  const fs::path dir = fs::temp_directory_path() / "angioforce-arch-sized";
+  fs::create_directories(dir);
+  const fs::path stl = dir / "arch.stl", csv = dir / "arch-centerline.csv";
+  {
+    CenterlineTree tree;
+    TriangleMesh m = aorta_sized_tube(tree, 104);
+    scale_mesh(m, 1e3);
+    write_stl_binary(stl, m);
+    std::ofstream f(csv);
+    f.precision(17);
+    f << "x,y,z,radius\n";
+    const Branch& b = tree.branches[0];
+    for (std::size_t i = 0; i < b.points.size(); ++i) {
+      const Vec3 q = b.points[i] * 1e3;
+      f << q.x() << ',' << q.y() << ',' << q.z() << ',' << b.radius[i] * 1e3 << '\n';
+    }
+  }
+  nlohmann::json j = {
+      {"type", "mesh"}, {"surface", stl.string()}, {"units", "mm"}, {"access", {{"open_end", 1}}}};
+  if (!computed) j["centerline"] = csv.string();
+  MeshVesselInfo info;
+  double cpu = 0;
+  for (auto _ : state) {
+    info = MeshVesselInfo{};
+    const std::clock_t c0 = std::clock();  // process CPU time: all threads
+    MeshVessel mv = load_mesh_vessel(j, "/", info);
+    benchmark::DoNotOptimize(mv.lumen.get());
+    cpu = double(std::clock() - c0) / CLOCKS_PER_SEC;
+  }
+  state.counters["process_cpu_s"] = cpu;
+  state.counters["wall_s"] = info.load_seconds;
+  state.counters["triangles"] = info.report.n_triangles;
+  state.counters["sdf_s"] = info.sdf.build_seconds;
+  state.counters["centerline_s"] = info.centerline_seconds;
+  state.counters["read_s"] = info.read_seconds;
+  state.counters["surface_s"] = info.surface_seconds;
+  state.counters["index_s"] = info.index_seconds;
+  state.counters["sdf_coarse_s"] = info.sdf.coarse_seconds;
+}
+BENCHMARK(BM_LoadArchSized)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 }  // namespace af

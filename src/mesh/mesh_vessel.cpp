@@ -97,6 +97,12 @@ MeshVessel load_mesh_vessel(const json& vessel, const std::filesystem::path& bas
 MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir,
                             MeshVesselInfo& info) {
   const auto t0 = std::chrono::steady_clock::now();
+  auto lap = [t = t0]() mutable {  // [s] since the last lap
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - t).count();
+    t = now;
+    return s;
+  };
   if (!v.is_object()) throw InputError("vessel must be an object");
   static const std::set<std::string> known = {"type",
                                               "surface",
@@ -151,9 +157,12 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
   info.units = units;
   PreparedSurface ps;
   try {
+    lap();
     TriangleMesh m = read_surface(sfile);
+    info.read_seconds = lap();
     scale_mesh(m, scale);
     ps = prepare_surface(m, sopt, sfile.string());
+    info.surface_seconds = lap();
   } catch (const MeshError& e) {
     throw InputError(e.what());
   }
@@ -212,7 +221,9 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
   // distance field, centerline, tree, lumen
   std::shared_ptr<SurfaceField> field;
   try {
+    lap();
     field = std::make_shared<SurfaceField>(ps, fopt);
+    lap();
   } catch (const MeshError& e) {
     throw InputError(sfile.string() + ": " + e.what());
   }
@@ -253,6 +264,7 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
       throw InputError(sfile.string() + ": computing the centerline: " + e.what());
     }
   }
+  info.centerline_seconds = lap();
   std::shared_ptr<MeshLumen> lumen;
   try {
     CenterlineTree tree = build_centerline_tree(paths, topt, ps.open_ends);
@@ -262,6 +274,7 @@ MeshVessel load_mesh_vessel(const json& v, const std::filesystem::path& base_dir
     throw InputError((centerline_name.empty() ? sfile.string() : centerline_name) +
                      ": centerline tree: " + e.what());
   }
+  info.index_seconds = lap();
   info.centerline_index_bytes = static_cast<double>(lumen->centerline_index_bytes());
   info.mesh_lumen = lumen;
   info.load_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -1,6 +1,7 @@
 // Sparse two-level signed distance field of the capped surface: bricks of 8^3 cells (9^3 nodes,
 // float) where the wall is near, a coarse grid (one node per brick corner) everywhere else.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -144,24 +145,48 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
     for (auto& th : pool) th.join();
   };
 
-  // coarse grid: exact signed distance at every brick corner
+  // coarse grid: signed distance at every brick corner, exact except outside the surface where
+  // the node is certainly farther than `far_out` (see the fine bricks below for "certainly"):
+  // there only the sign matters, and the node keeps a true lower bound of |d| (between far_out
+  // and the distance). `coarse_lower` keeps that bound, or |d|, for the fine bricks.
+  const double half_diag = 0.5 * std::sqrt(3.0) * brick;
+  const double far_out = opt.band + half_diag + brick;
   const int cx = m.nb[0] + 1, cy = m.nb[1] + 1, cz = m.nb[2] + 1;
   m.coarse.assign(std::size_t(cx) * cy * cz, 0.0f);
+  std::vector<float> coarse_lower(m.coarse.size(), 0.0f);
   parallel(std::size_t(cy) * cz, [&](std::size_t a, std::size_t b) {
     int hint = -1;
     for (std::size_t row = a; row < b; ++row) {
       const int j = static_cast<int>(row % cy), k = static_cast<int>(row / cy);
       for (int i = 0; i < cx; ++i) {
         const Vec3 p = m.origin + brick * Vec3(i, j, k);
+        const std::size_t c = m.cidx(i, j, k);
+        // lower bound from the nodes filled before: x-1 in this row, y-1 and z-1 when their
+        // rows are this thread's
+        double lb = 0.0;
+        bool outside = false;
+        auto from = [&](std::size_t q) {
+          if (coarse_lower[q] - brick > lb) lb = coarse_lower[q] - brick, outside = m.coarse[q] < 0;
+        };
+        if (i > 0) from(m.cidx(i - 1, j, k));
+        if (j > 0 && row - 1 >= a) from(m.cidx(i, j - 1, k));
+        if (k > 0 && row >= a + static_cast<std::size_t>(cy)) from(m.cidx(i, j, k - 1));
+        if (outside && lb > far_out) {
+          m.coarse[c] = static_cast<float>(-lb);
+          coarse_lower[c] = static_cast<float>(lb);
+          continue;
+        }
         const auto r = m.sd.query(p, hint);
         hint = r.triangle;
-        m.coarse[m.cidx(i, j, k)] = static_cast<float>(r.distance);
+        m.coarse[c] = static_cast<float>(r.distance);
+        coarse_lower[c] = static_cast<float>(std::abs(r.distance));
       }
     }
   });
+  stats_.coarse_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   // a brick is fine-sampled when the wall may come within `band` of it
-  const double half_diag = 0.5 * std::sqrt(3.0) * brick;
   m.index.assign(total, -1);
   std::vector<std::size_t> active;
   for (int k = 0; k < m.nb[2]; ++k) {
@@ -185,10 +210,22 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
   stats_.n_bricks_active = active.size();
   m.bricks.assign(active.size() * kBrickNodes, 0.0f);
 
-  // fine bricks: exact signed distance at every node; a face shared with an earlier brick of the
-  // same thread is copied from it
+  // fine bricks: exact signed distance at every node inside the surface and at every node
+  // within `far` of the wall; a face shared with an earlier brick of the same thread is copied
+  // from it. A node certainly farther than `far` OUTSIDE takes the coarse grid's value, as it
+  // would outside an active brick: an exact search costs in proportion to the triangles within
+  // the node's distance, so these far nodes were half the build time of an arch-sized surface.
+  // (Inside, the computed centerline follows the field's maximum, so it stays exact there.)
+  // "Certainly" uses only that the true distance is 1-Lipschitz: |d(p)| >= |d(q)| - |p - q| for
+  // the coarse corners q and for the nodes filled before p, with the lower bounds they keep, and
+  // the sign cannot change before |d| reaches 0.
+  const double far = opt.band + 2.0 * m.h;  // a cell's nodes lie within sqrt(3) h of its points
+  std::atomic<std::size_t> n_far{0};
   parallel(active.size(), [&](std::size_t a, std::size_t b) {
     int hint = -1;
+    std::size_t far_here = 0;
+    float lower[kBrickNodes];  // [m] lower bound of |d| of each node; 0 = none known (copied)
+    float sign[kBrickNodes];   // its sign where lower > 0
     for (std::size_t n = a; n < b; ++n) {
       const std::size_t bi = active[n];
       const int i = static_cast<int>(bi % m.nb[0]);
@@ -206,26 +243,71 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
       const float* ny = neighbour(0, 1, 0);
       const float* nz = neighbour(0, 0, 1);
       const Vec3 base = m.origin + brick * Vec3(i, j, k);
+      double corner[8], corner_lower[8];
+      for (int c = 0; c < 8; ++c) {
+        const std::size_t q = m.cidx(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2));
+        corner[c] = m.coarse[q];
+        corner_lower[c] = coarse_lower[q];
+      }
       for (int z = 0; z < kN; ++z) {
         for (int y = 0; y < kN; ++y) {
           for (int x = 0; x < kN; ++x) {
             const int l = (z * kN + y) * kN + x;
+            lower[l] = 0.0f;
             if (x == 0 && nx) {
               dst[l] = nx[(z * kN + y) * kN + kB];
-            } else if (y == 0 && ny) {
-              dst[l] = ny[(z * kN + kB) * kN + x];
-            } else if (z == 0 && nz) {
-              dst[l] = nz[(kB * kN + y) * kN + x];
-            } else {
-              const auto r = m.sd.query(base + m.h * Vec3(x, y, z), hint);
-              hint = r.triangle;
-              dst[l] = static_cast<float>(r.distance);
+              continue;
             }
+            if (y == 0 && ny) {
+              dst[l] = ny[(z * kN + kB) * kN + x];
+              continue;
+            }
+            if (z == 0 && nz) {
+              dst[l] = nz[(kB * kN + y) * kN + x];
+              continue;
+            }
+            // the best lower bound of |d| from the corners and the nodes filled before
+            double lb = 0.0, sg = 1.0;
+            for (int c = 0; c < 8; ++c) {
+              const double dx = ((c & 1) ? kB - x : x) * m.h,
+                           dy = (((c >> 1) & 1) ? kB - y : y) * m.h,
+                           dz = ((c >> 2) ? kB - z : z) * m.h;
+              const double bound = corner_lower[c] - std::sqrt(dx * dx + dy * dy + dz * dz);
+              if (bound > lb) lb = bound, sg = corner[c] > 0 ? 1.0 : -1.0;
+            }
+            auto from = [&](int ln) {
+              const double bound = lower[ln] - m.h;
+              if (lower[ln] > 0 && bound > lb) lb = bound, sg = sign[ln];
+            };
+            if (x > 0) from(l - 1);
+            if (y > 0) from(l - kN);
+            if (z > 0) from(l - kN * kN);
+            if (lb > far && sg < 0) {
+              // certainly far outside: the coarse trilinear value, kept on the certain side
+              const double fx = double(x) / kB, fy = double(y) / kB, fz = double(z) / kB;
+              double v = 0.0;
+              for (int c = 0; c < 8; ++c) {
+                v += corner[c] * ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) *
+                     ((c >> 2) ? fz : 1 - fz);
+              }
+              dst[l] = static_cast<float>(sg * std::max(lb, sg * v));
+              lower[l] = static_cast<float>(lb);
+              sign[l] = static_cast<float>(sg);
+              ++far_here;
+              continue;
+            }
+            const auto r = m.sd.query(base + m.h * Vec3(x, y, z), hint);
+            hint = r.triangle;
+            dst[l] = static_cast<float>(r.distance);
+            lower[l] = static_cast<float>(std::abs(r.distance));
+            sign[l] = r.distance > 0 ? 1.0f : -1.0f;
           }
         }
       }
     }
+    n_far += far_here;
   });
+  stats_.n_far_nodes = n_far;
 
   // open ends: tube extensions, radius = the end's mean radius
   if (opt.end_extension > 0) {

@@ -298,10 +298,10 @@ TEST(Centerline, OverrunsOfZeroToTenRadiiPastTheOpenEndsAreClipped) {
           const double de = (pts.back() * 1e-3 - e.center).norm();
           if (de < d) d = de, end_r = e.radius * 1e3;
         }
-        const Vec3 dir = (pts.back() - pts[pts.size() - 2]).normalized();
+        const Vec3 along = (pts.back() - pts[pts.size() - 2]).normalized();
         const Vec3 tail = pts.back();
         for (double s = 0.5; s <= k * end_r; s += 0.5) {
-          pts.push_back(tail + s * dir);
+          pts.push_back(tail + s * along);
           r.push_back(r.back());
         }
         if (side == 1) {

@@ -59,6 +59,8 @@ class SurfaceField {
     std::size_t bytes_grid = 0;  ///< fine bricks + brick index + coarse grid: what queries touch
     std::size_t bytes_bvh = 0;   ///< the BVH and mesh kept for exact queries
     double build_seconds = 0.0;
+    double coarse_seconds = 0.0;  ///< of build_seconds: the coarse grid (one node per brick)
+    std::size_t n_far_nodes = 0;  ///< fine nodes certainly outside beyond band + 2h: coarse values
   };
   const Stats& stats() const noexcept { return stats_; }
 

@@ -35,7 +35,11 @@ struct MeshVesselInfo {
   double sdf_resolution = 0.0;                          ///< [m]
   SurfaceField::Stats sdf;
   double centerline_index_bytes = 0.0;
-  double load_seconds = 0.0;  ///< [s] reading, clean-up, field, centerline, index
+  double load_seconds = 0.0;        ///< [s] wall: reading, clean-up, field, centerline, index
+  double read_seconds = 0.0;        ///< [s] wall: reading the surface file
+  double surface_seconds = 0.0;     ///< [s] wall: weld, winding, open ends (prepare_surface)
+  double centerline_seconds = 0.0;  ///< [s] wall: reading/clipping or computing the centerline
+  double index_seconds = 0.0;       ///< [s] wall: centerline tree and its nearest-place index
   std::shared_ptr<const MeshLumen> mesh_lumen;
 };
 
