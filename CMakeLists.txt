@@ -36,6 +36,7 @@ include(cmake/AngioforceHelpers.cmake)
 
 add_subdirectory(src)
 add_subdirectory(apps)
+include(cmake/AngioforceInstall.cmake)
 if(AF_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -2,5 +2,5 @@
 # watchdog, and the device emulator. docs/protocol.md.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)
-af_module(device SOURCES protocol.cpp transport.cpp link.cpp emulator.cpp
+af_module(device SOURCES protocol.cpp transport.cpp link.cpp emulator.cpp host_link.cpp
           DEPS af_sim PkgConfig::SERIALPORT)

@@ -736,6 +736,21 @@ std::vector<std::pair<std::string, std::string>> builtin_scenarios() {
   return list;
 }
 
+namespace {
+Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
+                            const std::string& default_name,
+                            const std::vector<std::string>& overrides);
+}  // namespace
+
+Scenario load_scenario_text(const std::string& text, const std::vector<std::string>& overrides) {
+  Scenario sc;
+  Ctx ctx;
+  ctx.file = "<json>";
+  ctx.base_dir = fs::current_path();
+  sc.source = "<json>";
+  return load_scenario_from(std::move(sc), std::move(ctx), text, "unnamed", overrides);
+}
+
 Scenario load_scenario(const std::string& name_or_path, const std::vector<std::string>& overrides) {
   Scenario sc;
   Ctx ctx;
@@ -763,6 +778,14 @@ Scenario load_scenario(const std::string& name_or_path, const std::vector<std::s
     sc.source = name_or_path;
     default_name = fs::path(name_or_path).stem().string();
   }
+  return load_scenario_from(std::move(sc), std::move(ctx), text, default_name, overrides);
+}
+
+namespace {
+// the shared part of load_scenario and load_scenario_text: parse, override, validate
+Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
+                            const std::string& default_name,
+                            const std::vector<std::string>& overrides) {
   json raw = io_detail::parse_json_text(text, ctx.file);
   if (!raw.is_object()) throw InputError(ctx.file + ": the scenario must be a JSON object");
 
@@ -805,5 +828,6 @@ Scenario load_scenario(const std::string& name_or_path, const std::vector<std::s
   sc.json = std::move(out);
   return sc;
 }
+}  // namespace
 
 }  // namespace af

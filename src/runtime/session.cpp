@@ -578,7 +578,8 @@ HapticSession::HapticSession(SessionOptions options) : impl_(std::make_unique<Im
     LinkConfig lc;
     lc.watchdog = s.opt.watchdog;
     lc.rate_hz = static_cast<std::uint32_t>(std::llround(s.opt.rate));
-    s.link = std::make_unique<DeviceLink>(open_device_transport(s.opt.device), lc);
+    s.link = std::make_unique<DeviceLink>(
+        s.opt.open_transport ? s.opt.open_transport() : open_device_transport(s.opt.device), lc);
     s.device_name = s.link->transport().description();
   } else {
     s.device_name = "virtual";

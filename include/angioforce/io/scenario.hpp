@@ -39,6 +39,11 @@ std::vector<std::pair<std::string, std::string>> builtin_scenarios();
 Scenario load_scenario(const std::string& name_or_path,
                        const std::vector<std::string>& overrides = {});
 
+/// The same from a scenario's JSON text (the C ABI and Python); messages name "<json>" and
+/// relative paths inside resolve against the current directory. Throws InputError.
+Scenario load_scenario_text(const std::string& text,
+                            const std::vector<std::string>& overrides = {});
+
 /// Reads a trajectory CSV with header `t,insertion,rotation` (s, m, rad). Throws InputError
 /// naming file and line.
 Trajectory load_trajectory_csv(const std::string& path);

@@ -26,6 +26,7 @@
 namespace af {
 
 struct LinkStats;
+class Transport;
 
 /// Which engine force is commanded to the device.
 enum class FeedbackForce : std::uint8_t {
@@ -42,6 +43,9 @@ struct SessionOptions {
   std::string weights_source;            ///< file the weights came from (for the recording)
   /// "virtual", "serial:<path>[@baud]" or "udp:<host>:<port>"
   std::string device = "virtual";
+  /// when set (and device is not "virtual"), opens the device's transport instead of `device`
+  /// (the host-driven device, device/host_link.hpp); `device` then only names it
+  std::function<std::unique_ptr<Transport>()> open_transport;
   double rate = 1000.0;   ///< [Hz] haptic rate; the scenario's dt becomes 1/rate
   double duration = 0.0;  ///< [s] of session time; 0 = until stopped
   /// virtual device: play this trajectory; without one, the keys (UiCommand::kKeys) drive it

@@ -1,0 +1,81 @@
+// The C ABI is a thin layer: stepping a scenario's trajectory through it gives af::simulate's
+// reports bit for bit (the engine nobody here re-implemented), and a JSON-string scenario gives
+// the same model as its file.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "angioforce/angioforce.h"
+#include "angioforce/io/scenario.hpp"
+#include "angioforce/sim/simulate.hpp"
+
+namespace {
+
+std::vector<af_report> run_abi(af_sim sim) {
+  std::size_t n = 0;
+  EXPECT_EQ(af_sim_trajectory(sim, nullptr, 0, &n), AF_OK) << af_last_error();
+  std::vector<double> in(2 * n);
+  EXPECT_EQ(af_sim_trajectory(sim, in.data(), n, &n), AF_OK) << af_last_error();
+  std::vector<af_report> out(n);
+  EXPECT_EQ(af_sim_run(sim, in.data(), n, out.data(), n), AF_OK) << af_last_error();
+  return out;
+}
+
+void expect_same(const std::vector<af_report>& abi, const std::vector<af::StepReport>& ref) {
+  ASSERT_EQ(abi.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    const af_report& a = abi[i];
+    const af::StepReport& r = ref[i];
+    // bit for bit: == on doubles (no tolerance), every trace column
+    ASSERT_EQ(a.t, r.t) << i;
+    ASSERT_EQ(a.insertion, r.insertion) << i;
+    ASSERT_EQ(a.rotation, r.rotation) << i;
+    ASSERT_EQ(a.tip[0], r.p_tip.x()) << i;
+    ASSERT_EQ(a.tip[1], r.p_tip.y()) << i;
+    ASSERT_EQ(a.tip[2], r.p_tip.z()) << i;
+    ASSERT_EQ(a.f_collision, r.f_collision) << i;
+    ASSERT_EQ(a.f_friction, r.f_friction) << i;
+    ASSERT_EQ(a.f_blood, r.f_blood) << i;
+    ASSERT_EQ(a.f_viscous, r.f_viscous) << i;
+    ASSERT_EQ(a.f_sum, r.f_sum) << i;
+    ASSERT_EQ(a.f_fused, r.f_fused) << i;
+    ASSERT_EQ(a.f_proximal, r.f_proximal) << i;
+    ASSERT_EQ(a.torque_proximal, r.torque_proximal) << i;
+    ASSERT_EQ(a.contacts, r.contacts) << i;
+    ASSERT_EQ(a.max_deformation, r.max_deformation) << i;
+    ASSERT_EQ(a.events, r.events) << i;
+  }
+}
+
+TEST(CapiSimulate, BendEqualsSimulateBitForBit) {
+  const af::Scenario sc = af::load_scenario("bend");
+  const af::Model m = af::build_model(sc.spec);
+  const auto ref = af::simulate(m, *sc.trajectory);
+  af_sim sim = nullptr;
+  ASSERT_EQ(af_sim_create("bend", nullptr, 0, &sim), AF_OK) << af_last_error();
+  expect_same(run_abi(sim), ref);
+  EXPECT_EQ(af_sim_destroy(sim), AF_OK);
+}
+
+TEST(CapiSimulate, OverridesAndJsonTextGoThroughTheSameLoader) {
+  const char* ov[] = {"instrument.n_nodes=60", "trajectory.duration_s=2"};
+  const af::Scenario sc = af::load_scenario("bend", {ov[0], ov[1]});
+  const auto ref = af::simulate(af::build_model(sc.spec), *sc.trajectory);
+  ASSERT_EQ(ref.size(), 2000u);
+
+  std::ifstream f(std::string(AF_SOURCE_DIR) + "/scenarios/bend.json");
+  std::stringstream text;
+  text << f.rdbuf();
+  af_sim sim = nullptr;
+  ASSERT_EQ(af_sim_create_json(text.str().c_str(), ov, 2, &sim), AF_OK) << af_last_error();
+  std::int32_t n = 0;
+  ASSERT_EQ(af_sim_node_count(sim, &n), AF_OK);
+  EXPECT_EQ(n, 60);
+  expect_same(run_abi(sim), ref);
+  EXPECT_EQ(af_sim_destroy(sim), AF_OK);
+}
+
+}  // namespace
