@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages angioforce needs, only those that are missing.
 #   scripts/install-deps.sh build   what `make run` needs (compilers, libraries, node for the UI)
-#   scripts/install-deps.sh test    plus what `make test` needs (chromium, clang for the fuzzer)
+#   scripts/install-deps.sh test    plus what `make test` needs (chromium, clang for the fuzzer,
+#                                   mono-devel for the C# binding test)
 set -euo pipefail
 mode=${1:-build}
 
@@ -10,7 +11,7 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
   libgtest-dev libgmock-dev libbenchmark-dev
   libserialport-dev libboost-dev libmujoco-dev libpugixml-dev zlib1g-dev libtinyobjloader-dev
   nodejs npm)
-test_pkgs=(chromium clang libclang-rt-14-dev)
+test_pkgs=(chromium clang libclang-rt-14-dev mono-devel)
 
 pkgs=("${build_pkgs[@]}")
 [ "$mode" = test ] && pkgs+=("${test_pkgs[@]}")

@@ -20,3 +20,12 @@ add_test(NAME capi_install
                  -DGENERATOR=${CMAKE_GENERATOR} -DABI=${AF_ABI_VERSION}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(capi_install PROPERTIES TIMEOUT 300 LABELS capi RUN_SERIAL ON)
+
+# the C# binding under Mono; skipped where Mono is not installed
+add_test(NAME capi_csharp
+         COMMAND ${CMAKE_COMMAND} -DCLI=$<TARGET_FILE:angioforce>
+                 -DLIBDIR=$<TARGET_FILE_DIR:af_capi> -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/csharp_test
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/csharp_test.cmake)
+set_tests_properties(capi_csharp PROPERTIES TIMEOUT 300 LABELS capi
+                     SKIP_REGULAR_EXPRESSION "SKIP: mono")
