@@ -5,13 +5,14 @@ add_executable(capi_test capi_test.c)
 set_target_properties(capi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(capi_test PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${AF_WERROR}>:-Werror>)
 target_compile_definitions(capi_test PRIVATE _POSIX_C_SOURCE=200809L)
-target_link_libraries(capi_test PRIVATE angioforce::angioforce m)
-foreach(part library bad_inputs simulation host_session virtual_session)
+target_link_libraries(capi_test PRIVATE angioforce::angioforce m Threads::Threads)
+foreach(part library bad_inputs simulation host_session virtual_session destroy_while_stepping)
   add_test(NAME capi_c.${part} COMMAND capi_test ${part})
   set_tests_properties(capi_c.${part} PROPERTIES TIMEOUT 120 LABELS capi)
 endforeach()
 
-af_test(capi_simulate_test SOURCES capi_simulate_test.cpp DEPS af_capi af_io af_sim LABELS capi)
+af_test(capi_simulate_test SOURCES capi_simulate_test.cpp ../common/alloc_counter.cpp
+        DEPS af_capi af_io af_sim LABELS capi)
 
 # install into a temporary prefix, build examples/ against it, run them
 add_test(NAME capi_install

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <vector>
 
+#include "../common/alloc_counter.hpp"
 #include "angioforce/angioforce.h"
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/sim/simulate.hpp"
@@ -75,6 +76,28 @@ TEST(CapiSimulate, OverridesAndJsonTextGoThroughTheSameLoader) {
   ASSERT_EQ(af_sim_node_count(sim, &n), AF_OK);
   EXPECT_EQ(n, 60);
   expect_same(run_abi(sim), ref);
+  EXPECT_EQ(af_sim_destroy(sim), AF_OK);
+}
+
+// the real-time path through the ABI: stepping and reading allocate nothing (the engine's own
+// step is allocation-free, tests/sim/no_allocation_test.cpp; the layer adds no allocation)
+TEST(CapiSimulate, StepAndReadAllocateNothing) {
+  af_sim sim = nullptr;
+  ASSERT_EQ(af_sim_create("bend", nullptr, 0, &sim), AF_OK) << af_last_error();
+  std::vector<double> xyz(3 * 200);
+  af_report r;
+  for (int i = 1; i <= 100; ++i) af_sim_step(sim, 1e-4 * i, 0.0);  // warm up
+  int bad = 0;
+  const long n = allocations_during([&] {
+    for (int i = 101; i <= 1100; ++i) {
+      bad += af_sim_step(sim, 1e-4 * i, 0.01 * i) != AF_OK;
+      bad += af_sim_report(sim, &r, sizeof r) != AF_OK;
+      bad += af_sim_nodes(sim, xyz.data(), xyz.size()) != AF_OK;
+    }
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(bad, 0);
+  EXPECT_GT(r.contacts, 0);  // 0.11 m in: in contact with the bend
   EXPECT_EQ(af_sim_destroy(sim), AF_OK);
 }
 

@@ -2,6 +2,7 @@
  * bad inputs (NULL handles and pointers, wrong sizes, bad scenarios, use after destroy), the
  * simulation's results, and the host-driven haptic session's safety. Exit status 0 = pass. */
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -366,6 +367,39 @@ static void test_host_session(void) {
   CHECK_ERR(af_session_host_write(s, 0.0, 0.0), AF_ERR_HANDLE, "invalid or destroyed");
 }
 
+/* destroying a simulation while another thread steps it: the step in flight completes, the
+ * next one gets AF_ERR_HANDLE (no crash, no use of freed memory; run under ASan/TSan too) */
+struct stepper {
+  af_sim sim;
+  long ok;
+  int last_rc;
+};
+static void* step_until_gone(void* arg) {
+  struct stepper* st = (struct stepper*)arg;
+  for (;;) {
+    const int rc = af_sim_step(st->sim, 0.001, 0.0);
+    if (rc != AF_OK) {
+      st->last_rc = rc;
+      return NULL;
+    }
+    ++st->ok;
+  }
+}
+static void test_destroy_while_stepping(void) {
+  struct stepper st;
+  pthread_t th;
+  const char* ov[] = {"instrument.n_nodes=20"};
+  st.ok = 0;
+  st.last_rc = AF_OK;
+  CHECK(af_sim_create("straight", ov, 1, &st.sim) == AF_OK);
+  CHECK(pthread_create(&th, NULL, step_until_gone, &st) == 0);
+  sleep_s(0.05);
+  CHECK(af_sim_destroy(st.sim) == AF_OK);
+  CHECK(pthread_join(th, NULL) == 0);
+  CHECK(st.ok > 0);
+  CHECK(st.last_rc == AF_ERR_HANDLE);
+}
+
 /* the virtual device plays the scenario's trajectory for a set duration */
 static void test_virtual_session(void) {
   af_session_options o;
@@ -392,6 +426,7 @@ int main(int argc, char** argv) {
   if (!*only || strcmp(only, "simulation") == 0) test_simulation();
   if (!*only || strcmp(only, "host_session") == 0) test_host_session();
   if (!*only || strcmp(only, "virtual_session") == 0) test_virtual_session();
+  if (!*only || strcmp(only, "destroy_while_stepping") == 0) test_destroy_while_stepping();
   printf("%d checks, %d failed\n", g_checks, g_failures);
   return g_failures == 0 ? 0 : 1;
 }

@@ -22,5 +22,15 @@ run(${CLI} simulate --scenario bend --out ${WORK_DIR}/bend.csv)
 file(GLOB runtime ${SOURCE_DIR}/bindings/csharp/Runtime/*.cs)
 run(${MCS} -nologo -warnaserror+ -r:System.Numerics.dll -out:${WORK_DIR}/ConsoleTest.exe ${runtime}
     ${SOURCE_DIR}/bindings/csharp/Tests~/ConsoleTest.cs)
+# the Unity sample (the code of docs/embedding.md §5) compiles against the binding
+set(sample ${SOURCE_DIR}/bindings/csharp/Samples~/HapticHandle/AngioforceHaptics.cs)
+file(READ ${sample} sample_text)
+file(READ ${SOURCE_DIR}/docs/embedding.md doc_text)
+string(FIND "${doc_text}" "${sample_text}" at)
+if(at LESS 0)
+  message(FATAL_ERROR "docs/embedding.md does not show ${sample} as it is")
+endif()
+run(${MCS} -nologo -warnaserror+ -target:library -out:${WORK_DIR}/Sample.dll ${runtime}
+    ${SOURCE_DIR}/tests/capi/unity_stub/UnityEngine.cs ${sample})
 run(${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${LIBDIR} ${MONO} --debug ${WORK_DIR}/ConsoleTest.exe
     ${WORK_DIR}/bend.csv)
