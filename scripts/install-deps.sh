@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages angioforce needs, only those that are missing.
 #   scripts/install-deps.sh build   what `make run` needs (compilers, libraries, node for the UI)
-#   scripts/install-deps.sh test    plus what `make test` needs (chromium, clang for the fuzzer)
+#   scripts/install-deps.sh test    plus what `make test` needs (chromium, clang for the fuzzer,
+#                                   Debian's Python with pybind11, numpy and pytest for the
+#                                   Python package's tests)
 set -euo pipefail
 mode=${1:-build}
 
@@ -10,7 +12,7 @@ build_pkgs=(build-essential cmake ninja-build pkg-config git
   libgtest-dev libgmock-dev libbenchmark-dev
   libserialport-dev libboost-dev libmujoco-dev libpugixml-dev zlib1g-dev libtinyobjloader-dev
   nodejs npm)
-test_pkgs=(chromium clang libclang-rt-14-dev)
+test_pkgs=(chromium clang libclang-rt-14-dev python3-dev pybind11-dev python3-numpy python3-pytest)
 
 pkgs=("${build_pkgs[@]}")
 [ "$mode" = test ] && pkgs+=("${test_pkgs[@]}")
