@@ -54,8 +54,9 @@ void BM_PythonStep(benchmark::State& state) {
     if (!r) throw py::error_already_set();
   }
   state.counters["nodes"] = n;
-  state.counters["us_per_step"] =
-      benchmark::Counter(1e-6 * kLoop * static_cast<double>(state.iterations()),
+  // seconds per Python step (Time is per loop of kLoop steps)
+  state.counters["per_step"] =
+      benchmark::Counter(static_cast<double>(kLoop) * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
@@ -103,8 +104,9 @@ void BM_VectorEnvStep(benchmark::State& state) {
   py::exec("del venv\n", g);
 }
 
-BENCHMARK(BM_CppStep)->Arg(3)->Arg(100)->Arg(200);
-BENCHMARK(BM_PythonStep)->Arg(3)->Arg(100)->Arg(200);
+// wall-clock time throughout: the threaded benchmarks need it, and the rows compare like with like
+BENCHMARK(BM_CppStep)->Arg(3)->Arg(100)->Arg(200)->UseRealTime();
+BENCHMARK(BM_PythonStep)->Arg(3)->Arg(100)->Arg(200)->UseRealTime();
 BENCHMARK(BM_NavigationEnvStep)->Arg(100)->Arg(200)->UseRealTime();
 BENCHMARK(BM_VectorEnvStep)->Arg(1)->Arg(2)->UseRealTime()->MinTime(2.0);
 
