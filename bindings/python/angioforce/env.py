@@ -72,22 +72,8 @@ OBSERVATION_NAMES = (
     "torque_proximal",                          # [N m]
 )
 
-_DEFAULTS = dict(
-    target_branch="brachiocephalic-trunk",
-    target_depth=0.02,
-    target_tolerance=0.005,
-    control_dt=0.012,
-    max_insertion_speed=0.05,
-    max_rotation_speed=3.14159,
-    start_insertion=0.0,
-    start_insertion_jitter=0.0,
-    start_rotation_jitter=0.0,
-    safe_force=1.0,
-    progress_reward=100.0,
-    force_penalty=1.0,
-    success_reward=10.0,
-    max_episode_steps=2000,
-)
+# the settings and their defaults come from the C++ task (NavConfig)
+_DEFAULTS = _core._nav_defaults()
 
 
 def _config(kwargs):
@@ -121,7 +107,7 @@ class NavigationEnv(_EnvBase):
 
     settings (SI units; defaults in parentheses): target_branch ("brachiocephalic-trunk"),
     target_depth (0.02 m), target_tolerance (0.005 m), control_dt (0.012 s), max_insertion_speed
-    (0.05 m/s), max_rotation_speed (3.14159 rad/s), start_insertion (0 m; the rod is fed there
+    (0.05 m/s), max_rotation_speed (pi rad/s), start_insertion (0 m; the rod is fed there
     once at construction), start_insertion_jitter (0 m), start_rotation_jitter (0 rad),
     safe_force (1 N), progress_reward (100 per m), force_penalty (1 per N), success_reward (10),
     max_episode_steps (2000).

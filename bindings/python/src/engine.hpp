@@ -58,7 +58,7 @@ struct NavConfig {
   double target_tolerance = 0.005;      ///< [m] success: path distance to the target below this
   double control_dt = 0.012;            ///< [s] one env step (CathSim: 4 ms x 3 substeps = 83 Hz)
   double max_insertion_speed = 0.05;    ///< [m/s] action bound |v|
-  double max_rotation_speed = 3.14159;  ///< [rad/s] action bound |w|
+  double max_rotation_speed = kPi;      ///< [rad/s] action bound |w|
   double start_insertion = 0.0;         ///< [m] insertion at the start of an episode
   double start_insertion_jitter = 0.0;  ///< [m] + uniform [0, jitter) per reset
   double start_rotation_jitter = 0.0;   ///< [rad] uniform [-jitter, jitter) per reset

@@ -258,6 +258,9 @@ PYBIND11_MODULE(_core, m) {
   py::tuple names(kTraceColumns);
   for (int c = 0; c < kTraceColumns; ++c) names[c] = kTraceNames[c];
   m.attr("TRACE_COLUMNS") = names;
+  m.def(
+      "_nav_defaults", [] { return config_dict(NavConfig{}); },
+      "The navigation task's default settings (one source for Python and C++).");
   m.def("builtin_scenarios", &builtin_scenarios, "(name, description) of every built-in scenario");
 
   py::class_<Engine>(m, "Simulation", R"(One engine instance: a scenario, its model and state.

@@ -36,6 +36,10 @@ def test_spaces_have_shapes_and_bounds():
         assert type(e.action_space).__name__ == "_Box"
     a = e.action_space.sample()
     assert e.action_space.contains(a)
+    # the defaults (docs/embedding-python.md): 0.05 m/s, pi rad/s
+    d = make()
+    assert np.array_equal(d.action_space.high, [0.05, np.pi])
+    assert d.settings["control_dt"] == 0.012 and d.settings["safe_force"] == 1.0
 
 
 def test_reset_and_step_follow_the_gymnasium_api():
