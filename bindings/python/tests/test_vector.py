@@ -75,8 +75,8 @@ def test_pickle():
 
 
 def test_gil_is_released_during_step():
-    # one long batch step (8 envs x 1 s of engine time); a Python thread must run meanwhile
-    v = afenv.VectorEnv(8, "aortic-arch", threads=1, control_dt=1.0, overrides=FAST)
+    # one long batch step (8 envs x 2 s of engine time); a Python thread must run meanwhile
+    v = afenv.VectorEnv(8, "aortic-arch", threads=1, control_dt=2.0, overrides=FAST)
     v.reset(seed=0)
     stamps = []
     stop = threading.Event()
