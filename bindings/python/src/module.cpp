@@ -141,41 +141,51 @@ Trajectory to_trajectory(const Engine& e, const py::object& o) {
   return tr;
 }
 
+// the numeric settings of NavConfig by name (target_branch and max_episode_steps are separate)
+struct NumericSetting {
+  const char* name;
+  double NavConfig::*field;
+};
+constexpr NumericSetting kNumericSettings[] = {
+    {"target_depth", &NavConfig::target_depth},
+    {"target_tolerance", &NavConfig::target_tolerance},
+    {"control_dt", &NavConfig::control_dt},
+    {"max_insertion_speed", &NavConfig::max_insertion_speed},
+    {"max_rotation_speed", &NavConfig::max_rotation_speed},
+    {"start_insertion", &NavConfig::start_insertion},
+    {"start_insertion_jitter", &NavConfig::start_insertion_jitter},
+    {"start_rotation_jitter", &NavConfig::start_rotation_jitter},
+    {"safe_force", &NavConfig::safe_force},
+    {"progress_reward", &NavConfig::progress_reward},
+    {"force_penalty", &NavConfig::force_penalty},
+    {"success_reward", &NavConfig::success_reward},
+};
+
 NavConfig to_config(const py::dict& kw) {
   NavConfig c;
   for (const auto& kv : kw) {
     const std::string k = py::str(kv.first);
     const py::handle v = kv.second;
-    if (k == "target_branch")
-      c.target_branch = v.cast<std::string>();
-    else if (k == "target_depth")
-      c.target_depth = v.cast<double>();
-    else if (k == "target_tolerance")
-      c.target_tolerance = v.cast<double>();
-    else if (k == "control_dt")
-      c.control_dt = v.cast<double>();
-    else if (k == "max_insertion_speed")
-      c.max_insertion_speed = v.cast<double>();
-    else if (k == "max_rotation_speed")
-      c.max_rotation_speed = v.cast<double>();
-    else if (k == "start_insertion")
-      c.start_insertion = v.cast<double>();
-    else if (k == "start_insertion_jitter")
-      c.start_insertion_jitter = v.cast<double>();
-    else if (k == "start_rotation_jitter")
-      c.start_rotation_jitter = v.cast<double>();
-    else if (k == "safe_force")
-      c.safe_force = v.cast<double>();
-    else if (k == "progress_reward")
-      c.progress_reward = v.cast<double>();
-    else if (k == "force_penalty")
-      c.force_penalty = v.cast<double>();
-    else if (k == "success_reward")
-      c.success_reward = v.cast<double>();
-    else if (k == "max_episode_steps")
-      c.max_episode_steps = v.cast<int>();
-    else
-      throw py::type_error("navigation env: unknown setting '" + k + "'");
+    try {
+      if (k == "target_branch") {
+        c.target_branch = v.cast<std::string>();
+        continue;
+      }
+      if (k == "max_episode_steps") {
+        c.max_episode_steps = v.cast<int>();
+        continue;
+      }
+      bool known = false;
+      for (const NumericSetting& s : kNumericSettings) {
+        if (k != s.name) continue;
+        c.*s.field = v.cast<double>();
+        known = true;
+      }
+      if (!known) throw py::type_error("navigation env: unknown setting '" + k + "'");
+    } catch (const py::cast_error&) {
+      throw py::type_error("navigation env: setting '" + k + "' = " + std::string(py::repr(v)) +
+                           " has the wrong type");
+    }
   }
   return c;
 }
@@ -183,18 +193,7 @@ NavConfig to_config(const py::dict& kw) {
 py::dict config_dict(const NavConfig& c) {
   py::dict d;
   d["target_branch"] = c.target_branch;
-  d["target_depth"] = c.target_depth;
-  d["target_tolerance"] = c.target_tolerance;
-  d["control_dt"] = c.control_dt;
-  d["max_insertion_speed"] = c.max_insertion_speed;
-  d["max_rotation_speed"] = c.max_rotation_speed;
-  d["start_insertion"] = c.start_insertion;
-  d["start_insertion_jitter"] = c.start_insertion_jitter;
-  d["start_rotation_jitter"] = c.start_rotation_jitter;
-  d["safe_force"] = c.safe_force;
-  d["progress_reward"] = c.progress_reward;
-  d["force_penalty"] = c.force_penalty;
-  d["success_reward"] = c.success_reward;
+  for (const NumericSetting& s : kNumericSettings) d[s.name] = c.*s.field;
   d["max_episode_steps"] = c.max_episode_steps;
   return d;
 }

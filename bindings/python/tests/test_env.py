@@ -180,6 +180,7 @@ def test_pickle_rebuilds_from_scenario_and_seed(source_dir):
     (dict(max_insertion_speed=-1.0), angioforce.InputError, "max_insertion_speed"),
     (dict(start_insertion=5.0), angioforce.InputError, "start_insertion"),
     (dict(no_such_setting=1), TypeError, "no_such_setting"),
+    (dict(safe_force="strong"), TypeError, "safe_force"),
 ])
 def test_bad_settings_raise_with_a_message_naming_them(kw, exc, needle):
     with pytest.raises(exc, match=needle):
