@@ -41,10 +41,16 @@ struct FaultName {
   EmulatorFault::Kind kind;
 };
 constexpr FaultName kFaultNames[] = {
-    {"stop", EmulatorFault::Kind::kStop},         {"resume", EmulatorFault::Kind::kResume},
-    {"garbage", EmulatorFault::Kind::kGarbage},   {"drop", EmulatorFault::Kind::kDrop},
-    {"crc", EmulatorFault::Kind::kBadCrc},        {"version", EmulatorFault::Kind::kBadVersion},
-    {"truncate", EmulatorFault::Kind::kTruncate}, {"range", EmulatorFault::Kind::kOutOfRange},
+    {"stop", EmulatorFault::Kind::kStop},
+    {"resume", EmulatorFault::Kind::kResume},
+    {"garbage", EmulatorFault::Kind::kGarbage},
+    {"drop", EmulatorFault::Kind::kDrop},
+    {"crc", EmulatorFault::Kind::kBadCrc},
+    {"version", EmulatorFault::Kind::kBadVersion},
+    {"truncate", EmulatorFault::Kind::kTruncate},
+    {"range", EmulatorFault::Kind::kOutOfRange},
+    {"hellospam", EmulatorFault::Kind::kHelloSpam},
+    {"repeatseq", EmulatorFault::Kind::kRepeatSequence},
 };
 
 }  // namespace
@@ -59,7 +65,7 @@ std::vector<EmulatorFault> parse_faults(const std::string& spec) {
     const auto bad = [&](const std::string& why) {
       return std::invalid_argument("--fault item '" + item + "': " + why +
                                    " (expected kind@seconds[:count], kinds: stop resume garbage "
-                                   "drop crc version truncate range)");
+                                   "drop crc version truncate range hellospam repeatseq)");
     };
     const auto at = item.find('@');
     if (at == std::string::npos) throw bad("missing '@'");
@@ -138,6 +144,9 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
   std::int64_t j = 0;  // playback tick
   std::size_t next_fault = 0;
   int drop = 0, bad_crc = 0, bad_version = 0, truncate = 0, out_of_range = 0;
+  int spam_ms = 0;  // > 0: hello spam instead of motion, every spam_ms ms
+  bool repeat_sequence = false;
+  double last_spam = -1e9;
   std::uint32_t lcg = 12345u;  // deterministic garbage
   const double t0 = mono_now();
   double next_tick = t0, last_hello = -1e9, end_time = -1.0;
@@ -210,7 +219,16 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
           case EmulatorFault::Kind::kResume:
             stopped = false;
             connected = false;
+            spam_ms = 0;
+            repeat_sequence = false;
             last_hello = -1e9;
+            break;
+          case EmulatorFault::Kind::kHelloSpam:
+            spam_ms = f.count;
+            last_spam = -1e9;
+            break;
+          case EmulatorFault::Kind::kRepeatSequence:
+            repeat_sequence = true;
             break;
           case EmulatorFault::Kind::kGarbage:
             for (int k = 0; k < f.count; ++k) {
@@ -241,7 +259,14 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
             break;
         }
       }
-      if (!stopped && !connected) {
+      if (!stopped && spam_ms > 0) {
+        // motion is gone, hellos keep coming
+        if (now - last_spam >= 1e-3 * spam_ms - 1e-6) {
+          send(frame, proto::encode_hello(opt_.caps, seq++, frame));
+          ++stats_.hellos_sent;
+          last_spam = now;
+        }
+      } else if (!stopped && !connected) {
         // handshake: hello until acknowledged
         if (now - last_hello >= opt_.hello_interval) {
           send(frame, proto::encode_hello(opt_.caps, seq++, frame));
@@ -263,7 +288,9 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
         if (out_of_range > 0) {
           m.insertion = opt_.caps.insertion_max + 1.0;
         }
-        const std::uint16_t s = seq++;
+        // (a stuck counter sends the previous frame's number again)
+        const std::uint16_t s =
+            repeat_sequence && j > 0 ? static_cast<std::uint16_t>(seq - 1) : seq++;
         std::size_t n = proto::encode_motion(m, s, frame);
         bool damaged = true;
         if (drop > 0) {

@@ -1,4 +1,5 @@
-// Host side of the device protocol: handshake, range checks, sequence gaps, watchdog.
+// Host side of the device protocol: handshake, range checks, sequence tracking, watchdog
+// (docs/protocol.md §3-4).
 #include "angioforce/device/link.hpp"
 
 namespace af {
@@ -21,32 +22,64 @@ void DeviceLink::send_force(const proto::Force& force) noexcept {
   ++stats_.forces_sent;
 }
 
+int DeviceLink::track_sequence(std::uint16_t sequence) noexcept {
+  if (!have_sequence_) {
+    have_sequence_ = true;
+    expected_sequence_ = static_cast<std::uint16_t>(sequence + 1);
+    return 0;
+  }
+  // distance from the expected number modulo 2^16: a forward jump of d < 2^15 means d frames
+  // were lost; d = 2^16 - 1 is the previous number again; anything else is older
+  const auto d = static_cast<std::uint16_t>(sequence - expected_sequence_);
+  if (d == 0xFFFFu) {
+    ++stats_.sequence_repeats;
+    return 1;
+  }
+  if (d >= 0x8000u) {
+    ++stats_.sequence_stale;
+    return 2;
+  }
+  stats_.sequence_gaps += d;
+  expected_sequence_ = static_cast<std::uint16_t>(sequence + 1);
+  return 0;
+}
+
 bool DeviceLink::handle(double now, const proto::Frame& f, proto::Motion& m) noexcept {
   now_ = now;
   std::uint8_t out[proto::kMaxFrame];
   switch (f.type) {
     case proto::MsgType::kHello: {
-      // a (re)starting device: accept its capabilities and acknowledge
       proto::Hello h;
       if (!proto::parse_hello(f.payload, h)) {
         ++stats_.bad_payload;
         return false;
       }
+      // a hello may start a new numbering
+      have_sequence_ = false;
+      track_sequence(f.sequence);
+      ++stats_.hellos;
       caps_ = h;
       has_caps_ = true;
-      proto::HelloAck ack;
-      ack.rate_hz = config_.rate_hz;
-      ack.watchdog_ms = static_cast<std::uint16_t>(config_.watchdog * 1000.0 + 0.5);
-      send(out, proto::encode_hello_ack(ack, tx_sequence_++, out), now);
-      // (hellos queued before the host started are all acknowledged but count once)
-      if (state_ != LinkState::kConnected) ++stats_.handshakes;
-      state_ = LinkState::kConnected;
-      have_sequence_ = false;
-      last_motion_ = now;
+      // a hello never re-arms the watchdog and, while connected, is no new connection: only
+      // motion samples keep a link alive. Before the first sample it is acknowledged (again
+      // at most every hello_ack_interval, for a device that missed the first ack).
+      if (state_ != LinkState::kConnected) {
+        if (!acked_ || now - last_ack_ >= config_.hello_ack_interval) {
+          proto::HelloAck ack;
+          ack.rate_hz = config_.rate_hz;
+          ack.watchdog_ms = static_cast<std::uint16_t>(config_.watchdog * 1000.0 + 0.5);
+          send(out, proto::encode_hello_ack(ack, tx_sequence_++, out), now);
+          ++stats_.hello_acks;
+          last_ack_ = now;
+        }
+        acked_ = true;
+        state_ = LinkState::kHandshake;
+      }
       return false;
     }
     case proto::MsgType::kMotion: {
-      if (state_ != LinkState::kConnected) {
+      const int order = track_sequence(f.sequence);
+      if (state_ != LinkState::kConnected && !acked_) {
         // samples from a device we have not (or no longer) shaken hands with: ask for a hello
         ++stats_.not_connected;
         if (now - last_need_hello_ >= config_.need_hello_interval) {
@@ -56,11 +89,11 @@ bool DeviceLink::handle(double now, const proto::Frame& f, proto::Motion& m) noe
         }
         return false;
       }
-      // count frames lost in between (sequence numbers wrap at 2^16)
-      if (have_sequence_ && f.sequence != expected_sequence_)
-        stats_.sequence_gaps += static_cast<std::uint16_t>(f.sequence - expected_sequence_);
-      have_sequence_ = true;
-      expected_sequence_ = static_cast<std::uint16_t>(f.sequence + 1);
+      // a repeated or older sample is not new motion: dropped, and it does not feed the watchdog
+      if (order != 0) {
+        ++stats_.motion_repeated;
+        return false;
+      }
       if (!proto::parse_motion(f.payload, m)) {
         ++stats_.bad_payload;
         return false;
@@ -69,6 +102,12 @@ bool DeviceLink::handle(double now, const proto::Frame& f, proto::Motion& m) noe
           m.rotation < caps_.rotation_min || m.rotation > caps_.rotation_max) {
         ++stats_.out_of_range;
         return false;
+      }
+      if (state_ != LinkState::kConnected) {
+        // the first sample after a hello-ack: a new connection
+        state_ = LinkState::kConnected;
+        acked_ = false;
+        ++stats_.handshakes;
       }
       last_motion_ = now;
       ++stats_.motion_accepted;
@@ -81,24 +120,29 @@ bool DeviceLink::handle(double now, const proto::Frame& f, proto::Motion& m) noe
         ++stats_.bad_payload;
         return false;
       }
+      track_sequence(f.sequence);
       ++stats_.faults_received;
       stats_.last_fault_code = fault.code;
-      if (state_ == LinkState::kConnected) state_ = LinkState::kLinkLost;
+      if (state_ == LinkState::kConnected || acked_) state_ = LinkState::kLinkLost;
+      acked_ = false;
       return false;
     }
     case proto::MsgType::kHeartbeat:
+      track_sequence(f.sequence);
+      return false;  // carries no data, and is no motion: it does not feed the watchdog
     case proto::MsgType::kHelloAck:
     case proto::MsgType::kForce:
-      return false;  // heartbeats carry no data; the others are host-to-device messages
+      return false;  // host-to-device messages
   }
   return false;
 }
 
 void DeviceLink::housekeeping(double now) noexcept {
   now_ = now;
-  // watchdog: a connected device that went silent
+  // watchdog: a connected device whose motion went silent, whatever else it still sends
   if (state_ == LinkState::kConnected && now - last_motion_ > config_.watchdog) {
     state_ = LinkState::kLinkLost;
+    acked_ = false;
     ++stats_.watchdog_trips;
   }
   // heartbeat, also so that a UDP device learns where the host is

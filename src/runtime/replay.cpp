@@ -4,6 +4,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <string>
 
 #include "angioforce/runtime/recording.hpp"
 #include "angioforce/runtime/safety.hpp"
@@ -56,6 +57,8 @@ ReplayResult replay_recording(const std::string& path) {
     limits.ramp_down_time = s.value("ramp_down_time", limits.ramp_down_time);
   }
   const double rate = header.value("rate", 1000.0);
+  if (const std::string why = safety_limits_problem(limits); !why.empty())
+    throw std::runtime_error(path + ": header: " + why);
   SafetyFilter safety(limits);
   const bool proximal = header.value("feedback", std::string("fused")) == "proximal";
 

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <fstream>
@@ -91,6 +92,7 @@ struct HapticSession::Impl {
   std::uint64_t last_generation = 0;  // builder thread
   std::string current_scenario;       // builder thread
   mutable std::mutex info_mutex;      // (never taken by the haptic thread)
+  SafetyFilter initial_safety;        // built from opt.safety by the constructor (validates)
   std::shared_ptr<const SceneInfo> info;
 
   // lock-free channels
@@ -182,10 +184,19 @@ void HapticSession::Impl::haptic_main() noexcept {
   detail::Scene* cur = first_scene.get();
   RunState run = opt.start_paused ? RunState::kPaused : RunState::kRunning;
   UiCommand keys{UiCommand::Type::kKeys};
-  SafetyFilter safety(opt.safety);
-  std::uint64_t handshakes_seen = 0;
+  SafetyFilter safety = initial_safety;  // (validated by the constructor)
+  std::uint64_t caps_seen = 0;
   std::uint16_t last_sequence = 0;
   double last_sent_force = 0.0, last_sent_torque = 0.0;
+  std::int64_t last_force_tx = 0;  // [ns] when the last force frame went out
+  const std::int64_t refresh_ns =
+      device_mode ? static_cast<std::int64_t>(link->config().heartbeat_interval * 1e9) : 0;
+  // the device's declared maxima bind from the first sample after each hello on
+  auto bind_device_limits = [&]() noexcept {
+    if (link->caps_generation() == caps_seen) return;
+    caps_seen = link->caps_generation();
+    safety.set_limits(combine_limits(opt.safety, link->caps().max_force, link->caps().max_torque));
+  };
 
   // per-scene state
   std::int64_t j = 0;  // steps in this scene
@@ -266,9 +277,12 @@ void HapticSession::Impl::haptic_main() noexcept {
     const double fb = opt.feedback == FeedbackForce::kProximal ? r.f_proximal : r.f_fused;
     const std::uint8_t sflags = safety.apply(fb, r.torque_proximal, dt, active);
     if (device_mode) {
-      // answer every sample; while not connected, keep sending the ramp until it is at zero
+      // answer every sample; while not connected, send the ramp until it is at zero and then
+      // the zero command again every heartbeat interval, so that a device that lost a frame
+      // or keeps its last command still ends at zero (docs/protocol.md §4)
       const bool changed = safety.force() != last_sent_force || safety.torque() != last_sent_torque;
-      if (sequence >= 0 || (ls != LinkState::kConnected && changed)) {
+      const bool refresh = link->stats().handshakes > 0 && now - last_force_tx >= refresh_ns;
+      if (sequence >= 0 || (ls != LinkState::kConnected && (changed || refresh))) {
         proto::Force f;
         f.answered_sequence = sequence >= 0 ? static_cast<std::uint16_t>(sequence) : last_sequence;
         f.force = safety.force();
@@ -277,6 +291,7 @@ void HapticSession::Impl::haptic_main() noexcept {
         link->send_force(f);
         last_sent_force = f.force;
         last_sent_torque = f.torque;
+        last_force_tx = now;
       }
     }
     // snapshot for the views
@@ -410,14 +425,11 @@ void HapticSession::Impl::haptic_main() noexcept {
         if (std::abs(in.rotation - prev.rotation) > rmax)
           in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
         last_sequence = seq;
+        bind_device_limits();
         do_tick(now, &in, seq);
         any = true;
       });
-      if (link->stats().handshakes != handshakes_seen) {
-        handshakes_seen = link->stats().handshakes;
-        safety.set_limits(
-            combine_limits(opt.safety, link->caps().max_force, link->caps().max_torque));
-      }
+      bind_device_limits();
       if (any) {
         // the device sets the pace; an idle tick only when it is late by half a period
         deadline = mono_ns() + period_ns + period_ns / 2;
@@ -464,7 +476,8 @@ void HapticSession::Impl::haptic_main() noexcept {
   if (device_mode) {
     proto::Force f;
     f.answered_sequence = last_sequence;
-    link->send_force(f);  // a last zero command
+    f.flags = proto::kForceLinkLost;  // the host goes away
+    link->send_force(f);              // a last zero command
     link_box.store(link->stats());
   }
   if (cur != first_scene.get()) {
@@ -560,15 +573,55 @@ void HapticSession::Impl::recorder_main() {
 
 // ---------------------------------------------------------------------------------------------
 
+std::string session_options_problem(const SessionOptions& o) {
+  struct Range {
+    const char* name;
+    double value;
+    double lo;
+    bool lo_open;  // lo itself not allowed
+    double hi;
+    const char* unit;
+  };
+  const Range ranges[] = {
+      {"rate", o.rate, 10.0, false, 20000.0, "Hz"},
+      {"duration", o.duration, 0.0, false, 1e6, "s"},
+      {"force_threshold", o.force_threshold, 0.0, false, 1e3, "N"},
+      {"key_speed", o.key_speed, 0.0, false, 1.0, "m/s"},
+      {"key_rotation_speed", o.key_rotation_speed, 0.0, false, 100.0, "rad/s"},
+      {"spin_before_deadline", o.spin_before_deadline, 0.0, false, 0.01, "s"},
+      {"watchdog", o.watchdog, 0.002, false, 2.0, "s"},
+      {"max_input_speed", o.max_input_speed, 0.0, true, 10.0, "m/s"},
+      {"max_input_rotation_speed", o.max_input_rotation_speed, 0.0, true, 1000.0, "rad/s"},
+  };
+  char b[200];
+  for (const Range& r : ranges) {
+    const bool ok =
+        std::isfinite(r.value) && (r.lo_open ? r.value > r.lo : r.value >= r.lo) && r.value <= r.hi;
+    if (ok) continue;
+    std::snprintf(b, sizeof b, "session option %s = %g %s must be a finite number in %c%g, %g]",
+                  r.name, r.value, r.unit, r.lo_open ? '(' : '[', r.lo, r.hi);
+    return b;
+  }
+  // the watchdog must outlast a couple of samples
+  if (o.device != "virtual" && o.watchdog < 2.0 / o.rate) {
+    std::snprintf(b, sizeof b,
+                  "session option watchdog = %g s must be at least two periods (%g s) at %g Hz",
+                  o.watchdog, 2.0 / o.rate, o.rate);
+    return b;
+  }
+  return safety_limits_problem(o.safety);
+}
+
+void validate_session_options(const SessionOptions& options) {
+  const std::string problem = session_options_problem(options);
+  if (!problem.empty()) throw std::invalid_argument(problem);
+}
+
 HapticSession::HapticSession(SessionOptions options) : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.opt = std::move(options);
-  if (!(s.opt.rate >= 10.0 && s.opt.rate <= 20000.0))
-    throw std::invalid_argument("rate " + std::to_string(s.opt.rate) +
-                                " Hz must be in [10, 20000]");
-  if (!(s.opt.duration >= 0.0)) throw std::invalid_argument("duration must be >= 0 s");
-  if (!(s.opt.force_threshold >= 0.0))
-    throw std::invalid_argument("force threshold must be >= 0 N");
+  validate_session_options(s.opt);
+  s.initial_safety = SafetyFilter(s.opt.safety);
   if (s.opt.trajectory) validate(*s.opt.trajectory);
   for (const auto& [name, desc] : builtin_scenarios()) s.names.push_back(name);
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <deque>
 #include <memory>
@@ -88,11 +89,15 @@ TEST(DeviceLink, HandshakeThenAcceptsMotionAndAcknowledges) {
   EXPECT_EQ(fx.link.state(), LinkState::kHandshake);
   fx.hello();
   fx.poll(0.0);
-  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  // acknowledged; connected from the first sample on
+  EXPECT_EQ(fx.link.state(), LinkState::kHandshake);
   EXPECT_TRUE(contains(fx.sent(), MsgType::kHelloAck));
   EXPECT_EQ(fx.link.caps().max_force, 2.0);
+  EXPECT_EQ(fx.link.stats().handshakes, 0u);
   for (std::uint16_t s = 1; s <= 10; ++s) fx.motion(0.001 * s, s);
   fx.poll(0.001);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  EXPECT_EQ(fx.link.stats().handshakes, 1u);
   ASSERT_EQ(fx.got.size(), 10u);
   EXPECT_EQ(fx.got[9].insertion, 0.010);
   EXPECT_EQ(fx.link.stats().sequence_gaps, 0u);
@@ -123,6 +128,7 @@ TEST(DeviceLink, RejectsAndCountsOutOfRangeMotion) {
 
 TEST(DeviceLink, CountsSequenceGapsAcrossTheWrap) {
   Fixture fx;
+  fx.seq = 65533;
   fx.hello();
   fx.poll(0.0);
   fx.motion(0.1, 65534);
@@ -175,4 +181,146 @@ TEST(DeviceLink, DeviceFaultDropsTheLink) {
   fx.poll(0.001);
   EXPECT_EQ(fx.link.state(), LinkState::kLinkLost);
   EXPECT_EQ(fx.link.stats().last_fault_code, static_cast<std::uint16_t>(FaultCode::kEmergencyStop));
+}
+
+namespace {
+
+std::size_t count_type(const std::vector<MsgType>& v, MsgType t) {
+  return static_cast<std::size_t>(std::count(v.begin(), v.end(), t));
+}
+
+// connected and streaming: hello at t = 0, samples 1..n at 1 kHz; returns the next time [s]
+double stream(Fixture& fx, int n) {
+  fx.hello();
+  fx.poll(0.0);
+  for (int i = 1; i <= n; ++i) {
+    fx.motion(0.001 * i, fx.seq++);
+    fx.poll(0.001 * i);
+  }
+  return 0.001 * n;
+}
+
+}  // namespace
+
+// a device whose motion stopped but whose firmware keeps saying hello, at 1 ms and at 40 ms:
+// the watchdog trips 50 ms after the last sample all the same, the hellos are no new
+// connection, and the host does not acknowledge every one of them
+class HelloSpam : public ::testing::TestWithParam<double> {};
+
+TEST_P(HelloSpam, MotionSilenceTripsTheWatchdogWhateverElseArrives) {
+  const double interval = GetParam();  // [s] between hellos
+  Fixture fx;
+  const double t_last = stream(fx, 20);
+  ASSERT_EQ(fx.link.state(), LinkState::kConnected);
+  const std::size_t acks_before = count_type(fx.sent(), MsgType::kHelloAck);
+  int hellos = 0;
+  double trip_time = -1.0;
+  for (double t = t_last + interval; t < t_last + 2.0; t += interval) {
+    fx.hello();
+    ++hellos;
+    fx.poll(t);
+    if (trip_time < 0 && fx.link.state() != LinkState::kConnected) trip_time = t;
+  }
+  // tripped in the first poll more than 50 ms after the last sample (within one interval)
+  ASSERT_GT(trip_time, 0.0);
+  EXPECT_GT(trip_time - t_last, 0.050);
+  EXPECT_LE(trip_time - t_last, 0.050 + interval + 1e-9);
+  EXPECT_EQ(fx.link.stats().watchdog_trips, 1u);
+  // still one connection, every hello counted as a hello
+  EXPECT_EQ(fx.link.stats().handshakes, 1u);
+  EXPECT_EQ(fx.link.stats().hellos, static_cast<std::uint64_t>(hellos) + 1);
+  EXPECT_NE(fx.link.state(), LinkState::kConnected);
+  // no ack while connected; afterwards at most one per 20 ms (hello_ack_interval)
+  const std::size_t acks = count_type(fx.sent(), MsgType::kHelloAck) - acks_before;
+  EXPECT_LE(static_cast<double>(acks), 2.0 / std::max(interval, 0.020) + 1.0);
+  EXPECT_GE(acks, 1u);  // a device that really restarted gets its ack
+  EXPECT_TRUE(fx.got.size() == 20u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Intervals, HelloSpam, ::testing::Values(0.001, 0.040));
+
+TEST(DeviceLink, AHelloWhileStreamingIsNoNewConnectionAndIsNotAcknowledged) {
+  Fixture fx;
+  double t = stream(fx, 5);
+  const std::size_t acks = count_type(fx.sent(), MsgType::kHelloAck);
+  for (int i = 0; i < 200; ++i) {
+    t += 0.001;
+    fx.hello();
+    fx.motion(0.01, fx.seq++);
+    fx.poll(t);
+  }
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  EXPECT_EQ(fx.link.stats().handshakes, 1u);
+  EXPECT_EQ(count_type(fx.sent(), MsgType::kHelloAck), acks);
+  EXPECT_EQ(fx.got.size(), 205u);
+  EXPECT_EQ(fx.link.stats().sequence_gaps, 0u);  // the hellos' numbers are accounted for
+}
+
+TEST(DeviceLink, AnAcknowledgedDeviceIsConnectedByItsFirstSampleOnly) {
+  Fixture fx;
+  fx.hello();
+  fx.poll(0.0);
+  // no sample: no connection, and no watchdog to trip either
+  fx.poll(0.5);
+  EXPECT_EQ(fx.link.state(), LinkState::kHandshake);
+  EXPECT_EQ(fx.link.stats().handshakes, 0u);
+  EXPECT_EQ(fx.link.stats().watchdog_trips, 0u);
+  fx.motion(0.1, fx.seq++);
+  fx.poll(0.501);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  EXPECT_EQ(fx.link.stats().handshakes, 1u);
+  fx.poll(0.540);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);  // 39 ms after the sample
+  fx.poll(0.552);
+  EXPECT_EQ(fx.link.state(), LinkState::kLinkLost);
+}
+
+TEST(DeviceLink, RepeatedSequenceNumbersAreRepeatsNotGapsAndDoNotFeedTheWatchdog) {
+  Fixture fx;
+  double t = stream(fx, 3);
+  // a stuck counter: 1000 frames with the same number as the last good one
+  const std::uint16_t stuck = static_cast<std::uint16_t>(fx.seq - 1);
+  for (int i = 0; i < 1000; ++i) {
+    t += 0.001;
+    fx.motion(0.5, stuck);
+    fx.poll(t);
+  }
+  EXPECT_EQ(fx.link.stats().sequence_gaps, 0u);
+  EXPECT_EQ(fx.link.stats().sequence_repeats, 1000u);
+  EXPECT_EQ(fx.got.size(), 3u);  // repeats are not new samples
+  EXPECT_EQ(fx.link.stats().watchdog_trips, 1u);
+  // dropped while connected (the first ~50 ms), ignored as unconnected afterwards
+  EXPECT_EQ(fx.link.stats().motion_repeated + fx.link.stats().not_connected, 1000u);
+  EXPECT_GE(fx.link.stats().motion_repeated, 49u);
+  EXPECT_EQ(fx.link.stats().frames_dropped(), fx.link.stats().motion_repeated);
+}
+
+TEST(DeviceLink, SequenceNumbersAcrossTheWrapGapsRepeatsAndStaleFrames) {
+  Fixture fx;
+  fx.seq = 65530;
+  fx.hello();  // sequence 65530
+  fx.poll(0.0);
+  fx.motion(0.1, 65534);  // 65531..65533 lost after the hello
+  fx.motion(0.1, 65535);
+  fx.motion(0.1, 0);  // wraps: next
+  fx.motion(0.1, 3);  // 1 and 2 lost
+  fx.motion(0.1, 2);  // late (reordered): stale, dropped
+  fx.motion(0.1, 3);  // the previous number again: a repeat, dropped
+  fx.motion(0.1, 4);
+  fx.poll(0.001);
+  EXPECT_EQ(fx.link.stats().sequence_gaps, 3u + 2u);
+  EXPECT_EQ(fx.link.stats().sequence_stale, 1u);
+  EXPECT_EQ(fx.link.stats().sequence_repeats, 1u);
+  EXPECT_EQ(fx.got.size(), 5u);
+}
+
+TEST(DeviceLink, EveryDeviceFrameTakesASequenceNumber) {
+  Fixture fx;
+  stream(fx, 2);  // hello 0, samples 1 2
+  std::uint8_t f[kMaxFrame];
+  fx.put(f, encode_heartbeat(fx.seq++, f));
+  fx.motion(0.1, fx.seq++);
+  fx.poll(0.003);
+  EXPECT_EQ(fx.link.stats().sequence_gaps, 0u);
+  EXPECT_EQ(fx.got.size(), 3u);
 }

@@ -10,6 +10,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
 #include <thread>
 
 #include "angioforce/device/emulator.hpp"
@@ -33,13 +36,17 @@ struct RunResult {
 // the emulator plays `traj` on `emu_port` while a session drives the engine from `device`
 RunResult run_with_emulator(std::unique_ptr<Transport> emu_port, const std::string& device,
                             const Trajectory& traj, const std::string& record,
-                            std::vector<EmulatorFault> faults = {}, double watchdog = 0.5) {
+                            std::vector<EmulatorFault> faults = {}, double watchdog = 0.5,
+                            const proto::Hello& caps = default_emulator_caps(),
+                            const SafetyLimits& safety = aft::wide_limits()) {
   RunResult r;
   EmulatorOptions eo;
   eo.trajectory = traj;
   eo.faults = std::move(faults);
+  eo.caps = caps;
   r.emu = std::make_unique<DeviceEmulator>(std::move(emu_port), eo);
   SessionOptions o = aft::base_options();
+  o.safety = safety;
   o.device = device;
   o.record_path = record;
   // a shared CI machine may stall a thread for tens of ms: real-time priority where allowed
@@ -228,3 +235,144 @@ TEST(Recorder, KillNineLeavesAFileThatReplaysUpToTheLastCompleteTick) {
   EXPECT_EQ(cut.mismatches, 0u);
   EXPECT_GE(cut.steps + 1, r.steps);
 }
+
+// ---------------------------------------------------------------------------------------------
+// safety end to end: what the device receives
+
+namespace {
+
+// the reported case: the engine pushes ~0.4 N into a device that declared 0.02 N, with our own
+// limits as wide as they may be set; every command the device receives is finite and within
+// what it declared, and the clamp acted
+TEST(DeviceSession, TheDevicesDeclaredLimitBindsWhateverTheOptions) {
+  std::string slave;
+  auto master = open_pty_master(slave);
+  proto::Hello caps = default_emulator_caps();
+  caps.max_force = 0.02;
+  caps.max_torque = 1e-4;
+  const Trajectory traj = make_constant_speed(0.03, 2.0);
+  const RunResult r = run_with_emulator(std::move(master), "serial:" + slave, traj,
+                                        aft::temp_path("device-limit.afrec"), {}, 0.5, caps);
+  ASSERT_TRUE(r.emulator_ok);
+  ASSERT_GT(r.emu->force_log().size(), 1000u);
+  bool clamped = false;
+  double largest = 0.0;
+  for (const auto& e : r.emu->force_log()) {
+    ASSERT_TRUE(std::isfinite(e.force) && std::isfinite(e.torque));
+    ASSERT_LE(std::abs(e.force), 0.02);
+    ASSERT_LE(std::abs(e.torque), 1e-4);
+    clamped |= (e.flags & proto::kForceClamped) != 0;
+    largest = std::max(largest, std::abs(e.force));
+  }
+  EXPECT_TRUE(clamped) << "the engine force must exceed the device's limit for this test";
+  EXPECT_EQ(largest, 0.02);
+  // the recording says which clamp was in effect
+  for (const auto& t : r.rec.ticks)
+    if (t.flags & kTickStepped) {
+      EXPECT_EQ(t.max_force, 0.02);
+    }
+}
+
+TEST(DeviceSession, InvalidSafetyOptionsAreRefusedBeforeTheDeviceIsOpened) {
+  // the reported cases; the device path does not exist, so reaching it would be another error
+  struct Case {
+    double max_force, max_torque, slew;
+    const char* field;
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const Case& c : {Case{5, 0.05, nan, "force_slew"}, Case{5, 0.05, -5, "force_slew"},
+                        Case{-1, 0.05, 200, "max_force"}, Case{5, -1, 200, "max_torque"},
+                        Case{nan, 0.05, 200, "max_force"}}) {
+    SessionOptions o = aft::base_options();
+    o.device = "serial:/nonexistent/angioforce-test-port";
+    o.safety.max_force = c.max_force;
+    o.safety.max_torque = c.max_torque;
+    o.safety.force_slew = c.slew;
+    try {
+      HapticSession s(o);
+      ADD_FAILURE() << "accepted " << c.field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(c.field), std::string::npos) << e.what();
+    }
+  }
+}
+
+// a device whose motion stops while it keeps sending hellos every 1 ms or 40 ms: the watchdog
+// trips 50 ms after the last sample all the same, the force the device receives ramps to zero
+// (link-lost frames) and stays there, and the spam is no new connection
+class DeviceHelloSpam : public ::testing::TestWithParam<int> {};
+
+TEST_P(DeviceHelloSpam, MotionSilenceTripsTheWatchdogAndTheDeviceIsSentZero) {
+  const int every_ms = GetParam();
+  std::string slave;
+  auto master = open_pty_master(slave);
+  const Trajectory traj = make_constant_speed(0.03, 2.5);
+  const RunResult r = run_with_emulator(
+      std::move(master), "serial:" + slave, traj, aft::temp_path("hellospam.afrec"),
+      parse_faults("hellospam@1.5:" + std::to_string(every_ms)), 0.050);
+  ASSERT_TRUE(r.emulator_ok);
+  EXPECT_EQ(r.link.watchdog_trips, 1u);
+  EXPECT_EQ(r.link.handshakes, 1u);
+  // (the spam runs from 1.5 s through the end and the 0.2 s tail: ~1.2 s; acks at most every
+  // 20 ms after the trip)
+  EXPECT_GE(r.link.hellos, 1u + 500u / static_cast<unsigned>(every_ms));
+  EXPECT_LE(r.link.hello_acks, 1u + 1300u / static_cast<unsigned>(std::max(every_ms, 20)) + 2u);
+  // host side: link lost and command zero within 60 ms of the last stepped tick
+  const auto& ticks = r.rec.ticks;
+  std::size_t last = 0;
+  for (std::size_t i = 0; i < ticks.size(); ++i)
+    if (ticks[i].flags & kTickStepped) last = i;
+  ASSERT_GT(last, 0u);
+  ASSERT_GT(std::abs(ticks[last].force_command), 0.0) << "the test needs a force to ramp down";
+  bool zero_in_time = false;
+  for (std::size_t i = last + 1; i < ticks.size(); ++i) {
+    if (ticks[i].wall_time - ticks[last].wall_time > 0.060) break;
+    const auto link = static_cast<LinkState>((ticks[i].flags >> 8) & 0xFF);
+    if (ticks[i].force_command == 0.0 && link != LinkState::kConnected) {
+      zero_in_time = true;
+      break;
+    }
+  }
+  EXPECT_TRUE(zero_in_time);
+  // device side: after its last answered sample it got link-lost frames down to zero, the
+  // zero again while the spam went on, and never a non-zero force after the first zero
+  const auto& log = r.emu->force_log();
+  std::size_t last_answer = 0;
+  for (std::size_t i = 0; i < log.size(); ++i)
+    if ((log[i].flags & proto::kForceLinkLost) == 0) last_answer = i;
+  bool seen_zero = false;
+  int zeros = 0;
+  for (std::size_t i = last_answer + 1; i < log.size(); ++i) {
+    EXPECT_TRUE(log[i].flags & proto::kForceLinkLost);
+    if (seen_zero) {
+      EXPECT_EQ(log[i].force, 0.0) << "entry " << i;
+    }
+    if (log[i].force == 0.0) {
+      seen_zero = true;
+      ++zeros;
+    }
+  }
+  EXPECT_TRUE(seen_zero);
+  EXPECT_GE(zeros, 20) << "the zero command is repeated every 20 ms while the link is down";
+  ASSERT_FALSE(log.empty());
+  EXPECT_EQ(log.back().force, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Intervals, DeviceHelloSpam, ::testing::Values(1, 40));
+
+// a device whose frame counter got stuck: its repeated numbers are repeats, not 65535 lost
+// frames each, and a stuck device is motion silence (the watchdog trips)
+TEST(DeviceSession, RepeatedSequenceNumbersAreCountedAsRepeatsNotGaps) {
+  std::string slave;
+  auto master = open_pty_master(slave);
+  const Trajectory traj = make_constant_speed(0.01, 1.5);
+  const RunResult r =
+      run_with_emulator(std::move(master), "serial:" + slave, traj,
+                        aft::temp_path("repeatseq.afrec"), parse_faults("repeatseq@1.0"), 0.050);
+  ASSERT_TRUE(r.emulator_ok);
+  EXPECT_EQ(r.link.sequence_gaps, 0u);
+  EXPECT_GE(r.link.sequence_repeats, 400u);  // ~500 repeated frames
+  EXPECT_EQ(r.link.watchdog_trips, 1u);
+}
+
+}  // namespace

@@ -8,8 +8,12 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <new>
+#include <stdexcept>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "angioforce/runtime/recording.hpp"
 #include "session_util.hpp"
@@ -177,4 +181,62 @@ TEST(HapticLoop, RejectsBadOptionsWithAMessage) {
   o = aft::base_options();
   o.device = "tcp:1.2.3.4";
   EXPECT_THROW(HapticSession{o}, std::invalid_argument);
+}
+
+TEST(HapticLoop, EveryNumericOptionIsCheckedNamingTheField) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    const char* field;
+    void (*set)(SessionOptions&, double);
+    std::vector<double> bad;
+  };
+  const Case cases[] = {
+      {"rate", [](SessionOptions& o, double v) { o.rate = v; }, {nan, inf, 9.0, 30000.0}},
+      {"duration", [](SessionOptions& o, double v) { o.duration = v; }, {nan, inf, -1.0}},
+      {"force_threshold", [](SessionOptions& o, double v) { o.force_threshold = v; }, {nan, -1}},
+      {"key_speed", [](SessionOptions& o, double v) { o.key_speed = v; }, {nan, -0.1, 5.0}},
+      {"key_rotation_speed",
+       [](SessionOptions& o, double v) { o.key_rotation_speed = v; },
+       {nan, inf}},
+      {"spin_before_deadline",
+       [](SessionOptions& o, double v) { o.spin_before_deadline = v; },
+       {nan, -1e-6, 1.0}},
+      {"watchdog", [](SessionOptions& o, double v) { o.watchdog = v; }, {nan, 0.0, -1.0, 100.0}},
+      {"max_input_speed",
+       [](SessionOptions& o, double v) { o.max_input_speed = v; },
+       {nan, 0.0, -0.2}},
+      {"max_input_rotation_speed",
+       [](SessionOptions& o, double v) { o.max_input_rotation_speed = v; },
+       {nan, 0.0, 1e9}},
+      {"max_force", [](SessionOptions& o, double v) { o.safety.max_force = v; }, {nan, -1.0}},
+      {"max_torque", [](SessionOptions& o, double v) { o.safety.max_torque = v; }, {nan, -1.0}},
+      {"force_slew", [](SessionOptions& o, double v) { o.safety.force_slew = v; }, {nan, -5.0}},
+      {"torque_slew", [](SessionOptions& o, double v) { o.safety.torque_slew = v; }, {nan, 0.0}},
+      {"ramp_down_time",
+       [](SessionOptions& o, double v) { o.safety.ramp_down_time = v; },
+       {nan, 0.0, 10.0}},
+  };
+  EXPECT_EQ(session_options_problem(aft::base_options()), "");
+  for (const Case& c : cases) {
+    for (double v : c.bad) {
+      SessionOptions o = aft::base_options();
+      c.set(o, v);
+      SCOPED_TRACE(std::string(c.field) + " = " + std::to_string(v));
+      const std::string why = session_options_problem(o);
+      EXPECT_NE(why.find(c.field), std::string::npos) << why;
+      try {
+        HapticSession s(o);
+        ADD_FAILURE() << "accepted";
+      } catch (const std::invalid_argument& e) {
+        EXPECT_EQ(std::string(e.what()), why);
+      }
+    }
+  }
+  // with a device, the watchdog must outlast two samples
+  SessionOptions o = aft::base_options();
+  o.device = "serial:/nonexistent/angioforce-port";
+  o.rate = 100.0;
+  o.watchdog = 0.015;
+  EXPECT_NE(session_options_problem(o).find("watchdog"), std::string::npos);
 }

@@ -25,10 +25,10 @@ inline std::string temp_path(const std::string& name) {
 // generous safety limits so that the command equals the engine's force
 inline af::SafetyLimits wide_limits() {
   af::SafetyLimits l;
-  l.max_force = 1e3;
-  l.max_torque = 1e3;
-  l.force_slew = 1e12;
-  l.torque_slew = 1e12;
+  l.max_force = af::kMaxForceLimit;
+  l.max_torque = af::kMaxTorqueLimit;
+  l.force_slew = af::kMaxForceSlewLimit;
+  l.torque_slew = af::kMaxTorqueSlewLimit;
   return l;
 }
 

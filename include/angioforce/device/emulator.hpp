@@ -27,6 +27,11 @@ struct EmulatorFault {
     kBadVersion,  ///< the next `count` motion frames with protocol version 2
     kTruncate,    ///< the next `count` motion frames cut in half
     kOutOfRange,  ///< the next `count` motion samples outside the declared insertion range
+    /// stop sending motion but send a hello every `count` ms (a device whose motion died while
+    /// its firmware keeps saying hello), until `resume`
+    kHelloSpam,
+    /// from now on every motion frame carries the previous frame's sequence number
+    kRepeatSequence,
   };
   Kind kind = Kind::kStop;
   double t = 0.0;  ///< [s] playback time at which it happens
@@ -34,7 +39,8 @@ struct EmulatorFault {
 };
 
 /// Parses "stop@2.0,resume@2.5,garbage@3.0,drop@3.2:10,crc@3.4,version@3.5,truncate@3.6,
-/// range@3.7" (kind@time[:count]). Throws std::invalid_argument naming the bad item.
+/// range@3.7,hellospam@4.0:40,repeatseq@5.0" (kind@time[:count]). Throws std::invalid_argument
+/// naming the bad item.
 std::vector<EmulatorFault> parse_faults(const std::string& spec);
 
 /// Capabilities the emulator declares by default (a generous 2-DOF device).

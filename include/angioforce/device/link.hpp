@@ -1,7 +1,12 @@
 #pragma once
 /// The host side of the device protocol: handshake, sequence tracking, range checks and the
-/// watchdog (docs/protocol.md). Used by the haptic thread: every call after construction is
-/// noexcept and allocation-free.
+/// watchdog (docs/protocol.md §3-4). Used by the haptic thread: every call after construction
+/// is noexcept and allocation-free.
+///
+/// States: kHandshake (no hello yet, or a hello acknowledged and no motion yet), kConnected
+/// (from the first accepted motion sample after a hello-ack), kLinkLost (watchdog or device
+/// fault; a new hello is needed). Only accepted motion samples feed the watchdog: hellos,
+/// heartbeats, faults and rejected or repeated samples never re-arm it.
 
 #include <cstdint>
 #include <memory>
@@ -16,6 +21,7 @@ struct LinkConfig {
   double watchdog = 0.050;             ///< [s] no motion sample for this long -> link lost
   double heartbeat_interval = 0.020;   ///< [s] heartbeat when nothing else was sent this long
   double need_hello_interval = 0.020;  ///< [s] rate limit of "send hello" faults
+  double hello_ack_interval = 0.020;   ///< [s] rate limit of hello-acks (first hello: at once)
   std::uint32_t rate_hz = 1000;        ///< [Hz] announced in the hello-ack
 };
 
@@ -23,19 +29,26 @@ struct LinkConfig {
 struct LinkStats {
   proto::DecoderStats decoder;
   std::uint64_t motion_accepted = 0;
-  std::uint64_t out_of_range = 0;   ///< motion outside the declared range: rejected
-  std::uint64_t bad_payload = 0;    ///< right size but not finite / inconsistent: rejected
-  std::uint64_t not_connected = 0;  ///< motion before a handshake: ignored
-  std::uint64_t sequence_gaps = 0;  ///< frames the device sent that never arrived
-  std::uint64_t handshakes = 0;     ///< transitions to connected
+  std::uint64_t out_of_range = 0;      ///< motion outside the declared range: rejected
+  std::uint64_t bad_payload = 0;       ///< right size but not finite / inconsistent: rejected
+  std::uint64_t not_connected = 0;     ///< motion before a handshake: ignored
+  std::uint64_t sequence_gaps = 0;     ///< frames the device sent that never arrived
+  std::uint64_t sequence_repeats = 0;  ///< frames with the previous frame's sequence number
+  /// frames numbered before the previous one (reordered, or a counter that jumped back)
+  std::uint64_t sequence_stale = 0;
+  std::uint64_t motion_repeated = 0;  ///< motion samples dropped as repeated or stale
+  std::uint64_t hellos = 0;           ///< hellos received (valid ones)
+  std::uint64_t hello_acks = 0;       ///< hello-acks sent
+  std::uint64_t handshakes = 0;       ///< connections: a hello-ack followed by an accepted sample
   std::uint64_t watchdog_trips = 0;
   std::uint64_t faults_received = 0;
   std::uint64_t tx_failed = 0;  ///< frames the transport could not take
   std::uint64_t forces_sent = 0;
   std::uint16_t last_fault_code = 0;
-  /// frames dropped as malformed or rejected (decoder drops + bad payload + out of range)
+  /// frames dropped as malformed or rejected (decoder drops + bad payload + out of range +
+  /// repeated or stale motion samples)
   std::uint64_t frames_dropped() const noexcept {
-    return decoder.frames_dropped() + bad_payload + out_of_range;
+    return decoder.frames_dropped() + bad_payload + out_of_range + motion_repeated;
   }
 };
 
@@ -68,6 +81,9 @@ class DeviceLink {
   /// Capabilities of the connected device (valid once a hello was accepted).
   const proto::Hello& caps() const noexcept { return caps_; }
   bool has_caps() const noexcept { return has_caps_; }
+  /// +1 whenever a hello was accepted (the capabilities may have changed).
+  std::uint64_t caps_generation() const noexcept { return stats_.hellos; }
+  const LinkConfig& config() const noexcept { return config_; }
   const LinkStats& stats() const noexcept { return stats_; }
   /// [s] time of the last accepted motion sample (caller's clock).
   double last_motion_time() const noexcept { return last_motion_; }
@@ -76,6 +92,9 @@ class DeviceLink {
 
  private:
   bool handle(double now, const proto::Frame& f, proto::Motion& m) noexcept;
+  /// Classifies the sequence number of a device frame: 0 the next one (or gaps counted),
+  /// 1 a repeat of the previous frame's number, 2 older than that.
+  int track_sequence(std::uint16_t sequence) noexcept;
   void housekeeping(double now) noexcept;
   void send(const std::uint8_t* frame, std::size_t n, double now) noexcept;
 
@@ -86,12 +105,14 @@ class DeviceLink {
   LinkState state_ = LinkState::kHandshake;
   proto::Hello caps_;
   bool has_caps_ = false;
+  bool acked_ = false;  // a hello was acknowledged since the last connection ended
   bool have_sequence_ = false;
   std::uint16_t expected_sequence_ = 0;
   std::uint16_t tx_sequence_ = 0;
   double last_motion_ = 0.0;
   double last_tx_ = -1.0e9;
   double last_need_hello_ = -1.0e9;
+  double last_ack_ = -1.0e9;
   double now_ = 0.0;
 };
 

@@ -18,9 +18,9 @@ constexpr int kMaxSnapshotNodes = 1024;
 
 enum class LinkState : std::uint8_t {
   kVirtual = 0,    ///< built-in virtual device
-  kHandshake = 1,  ///< waiting for the device's hello
-  kConnected = 2,
-  kLinkLost = 3,   ///< watchdog tripped: force ramped to zero
+  kHandshake = 1,  ///< waiting for the device's hello, or acknowledged and for its first sample
+  kConnected = 2,  ///< motion samples arrive (the watchdog runs)
+  kLinkLost = 3,   ///< watchdog tripped or device fault: force ramped to zero, a hello is needed
 };
 
 enum class RunState : std::uint8_t { kRunning = 0, kPaused = 1, kStopped = 2 };

@@ -1,11 +1,27 @@
 #pragma once
-/// The safety layer between the engine and the device, always on (docs/architecture.md §5): finite check,
-/// clamp to the declared maxima, slew-rate limit, and a ramp to zero when the link is lost.
-/// noexcept, allocation-free: runs on the haptic thread.
+/// The safety layer between the engine and the device, always on (docs/architecture.md §5,
+/// docs/runtime.md "Safety"): finite check, clamp to the declared maxima, slew-rate limit, and
+/// a ramp to zero when the link is lost. apply() and set_limits() are noexcept and
+/// allocation-free: they run on the haptic thread.
+///
+/// Invariants, whatever the inputs (tested by tests/runtime/safety_test.cpp):
+///   - the command is always finite and |force| <= max_force, |torque| <= max_torque of the
+///     limits in effect (also in the tick the limits are lowered);
+///   - limits that are not valid (validate_safety_limits) are never put in effect: the filter
+///     refuses them at construction (throws) and set_limits() replaces them by zero maxima;
+///   - while inactive the command moves monotonically to zero and never overshoots it.
 
 #include <cstdint>
+#include <string>
 
 namespace af {
+
+/// Ranges accepted for each limit (lower bound exclusive, upper inclusive).
+inline constexpr double kMaxForceLimit = 100.0;       ///< [N] largest max_force
+inline constexpr double kMaxTorqueLimit = 10.0;       ///< [N m] largest max_torque
+inline constexpr double kMaxForceSlewLimit = 1.0e7;   ///< [N/s] largest force_slew
+inline constexpr double kMaxTorqueSlewLimit = 1.0e6;  ///< [N m/s] largest torque_slew
+inline constexpr double kMaxRampDownTime = 0.5;       ///< [s] largest ramp_down_time
 
 struct SafetyLimits {
   double max_force = 5.0;         ///< [N] |axial force| never exceeds this (and the device's max)
@@ -14,6 +30,13 @@ struct SafetyLimits {
   double torque_slew = 2.0;       ///< [N m/s]
   double ramp_down_time = 0.005;  ///< [s] from full scale to zero when the link is lost
 };
+
+/// Empty when every limit is finite and in (0, its k*Limit]; otherwise one line naming the
+/// first bad field, its value, unit and range, e.g.
+/// "safety limit force_slew = nan N/s must be a finite number in (0, 1e+07]".
+std::string safety_limits_problem(const SafetyLimits& limits);
+/// Throws std::invalid_argument with safety_limits_problem() when the limits are not valid.
+void validate_safety_limits(const SafetyLimits& limits);
 
 /// Result flags (the protocol's ForceFlag bits).
 enum SafetyFlag : std::uint8_t {
@@ -27,14 +50,19 @@ struct SafetyCounters {
   std::uint64_t clamped = 0;
   std::uint64_t slew_limited = 0;
   std::uint64_t non_finite = 0;
+  std::uint64_t invalid_limits = 0;  ///< set_limits() calls refused (zero maxima put instead)
 };
 
 /// Stateful filter: the last command it produced is its state.
 class SafetyFilter {
  public:
-  /// `limits` already combined with the device's declared maxima.
-  explicit SafetyFilter(const SafetyLimits& limits = {}) noexcept : limits_(limits) {}
-  void set_limits(const SafetyLimits& limits) noexcept { limits_ = limits; }
+  /// `limits` already combined with the device's declared maxima (combine_limits); throws
+  /// std::invalid_argument (validate_safety_limits) when they are not valid.
+  explicit SafetyFilter(const SafetyLimits& limits = {});
+  /// Puts `limits` in effect and returns true; limits that are not valid are refused: the
+  /// maxima become 0 (the command is zero from the next apply on), the rates stay as they
+  /// were, and it returns false. The current command is clamped to the new maxima at once.
+  bool set_limits(const SafetyLimits& limits) noexcept;
   const SafetyLimits& limits() const noexcept { return limits_; }
 
   /// Filters the engine's (force [N], torque [N m]) over a tick of `dt` [s]; with `active`
@@ -53,7 +81,10 @@ class SafetyFilter {
   SafetyCounters counters_;
 };
 
-/// min of the two limit sets' maxima (a device maximum <= 0 means "not declared").
+/// The limits in effect with a device: each maximum is min(ours, the device's), where a device
+/// maximum <= 0 or not finite means "not declared". The device's declared maximum always binds:
+/// when ours is not valid (NaN, <= 0), the result is the device's maximum if it declared one,
+/// else ours unchanged (which SafetyFilter then refuses).
 SafetyLimits combine_limits(const SafetyLimits& ours, double device_max_force,
                             double device_max_torque) noexcept;
 

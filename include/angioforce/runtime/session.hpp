@@ -51,7 +51,8 @@ struct SessionOptions {
   std::string record_path;          ///< .afrec to write; empty: no recording
   double force_threshold = 0.5;     ///< [N] |f_proximal| warning and metric threshold
   FeedbackForce feedback = FeedbackForce::kFused;
-  SafetyLimits safety;   ///< clamps are min(these, the device's declared maxima)
+  /// clamps are min(these, the device's declared maxima); validated (validate_safety_limits)
+  SafetyLimits safety;
   bool realtime = true;  ///< try SCHED_FIFO (warns through `log` when refused)
   /// [s] virtual device: sleep until this long before each deadline, then spin on the clock,
   /// so that the timer's wake-up latency does not become period jitter; at most a quarter of
@@ -63,8 +64,8 @@ struct SessionOptions {
   double watchdog = 0.050;  ///< [s] device link watchdog
   /// device input reaches the engine at most this fast, so that a device that comes back at
   /// another position (after a link loss) is caught up smoothly instead of in one step;
-  /// [m/s] and [rad/s]. Above hand speeds (docs/architecture.md: <= 0.1 m/s), so normal motion passes
-  /// unchanged (and bit for bit).
+  /// [m/s] and [rad/s]. Above hand speeds (docs/architecture.md: <= 0.1 m/s), so normal motion
+  /// passes unchanged (and bit for bit).
   double max_input_speed = 0.2;
   double max_input_rotation_speed = 50.0;
   /// called on the haptic thread with true just before its first tick and with false after its
@@ -72,8 +73,16 @@ struct SessionOptions {
   std::function<void(bool entering)> haptic_thread_hook;
 };
 
-/// Implements LiveSession. Construct (loads, builds, opens the device; throws with a one-line
-/// message), start(), then stop()/wait(). Not copyable; destroy after wait().
+/// Empty when every numeric option is finite and in its range (docs/runtime.md "Options"),
+/// the safety limits included (safety_limits_problem); otherwise one line naming the first bad
+/// field, its value and its range.
+std::string session_options_problem(const SessionOptions& options);
+/// Throws std::invalid_argument with session_options_problem() when it is not empty.
+void validate_session_options(const SessionOptions& options);
+
+/// Implements LiveSession. Construct (validates the options with validate_session_options,
+/// loads, builds, opens the device; throws with a one-line message), start(), then
+/// stop()/wait(). Not copyable; destroy after wait().
 class HapticSession final : public LiveSession {
  public:
   explicit HapticSession(SessionOptions options);
