@@ -3,7 +3,9 @@
 // Threads: the constructor starts one thread that runs the io_context; every handler below
 // runs on it, so the per-client state needs no lock. The haptic thread is touched only through
 // LiveSession's non-blocking calls, at most once per stream tick (read_snapshot, metrics) or
-// once per accepted client message (post).
+// once per accepted client message (post). Writes are asynchronous; what waits for a client is
+// bounded (kMaxQueuedMessages, kMaxQueuedBytes, write_timeout), and a client beyond a bound is
+// disconnected, so a peer that never reads costs a bounded amount of memory and nothing else.
 #include "angioforce/web/server.hpp"
 
 #include <boost/asio.hpp>
@@ -33,7 +35,8 @@ using Response = http::response<http::string_body>;
 struct Counters {
   std::atomic<std::uint64_t> http_requests{0}, http_errors{0}, ws_accepted{0}, ws_rejected{0},
       messages_ok{0}, messages_rejected{0}, frames_oversize{0}, commands_dropped{0},
-      state_frames_sent{0}, state_frames_skipped{0};
+      state_frames_sent{0}, state_frames_skipped{0}, clients_dropped_slow{0},
+      max_client_queue_bytes{0};
   std::atomic<int> clients{0};
 };
 
@@ -46,18 +49,17 @@ struct Client {
   asio::steady_timer wake;                              // cancelled to wake the writer
   std::deque<std::shared_ptr<const std::string>> text;  // JSON messages, in order
   std::shared_ptr<const std::string> state;             // newest state frame not yet sent
+  std::size_t queued_bytes = 0;                         // text + state waiting to be sent
+  bool writing = false;                                 // a frame write is pending
+  Clock::time_point write_started;                      // ... since then
   bool closing = false;
   websocket::close_reason close_reason;
   std::uint64_t n_errors = 0;
   bool keys_held = false;  // a "keys" message with some key down was the last one accepted
   void notify() { wake.cancel(); }
-  void push_text(std::shared_ptr<const std::string> msg) {
-    text.push_back(std::move(msg));
-    notify();
-  }
 };
 
-constexpr std::size_t kMaxQueuedText = 64;  // a client this far behind is disconnected
+constexpr std::size_t kFragmentBytes = 64 * 1024;  // text messages go out in frames of this size
 
 }  // namespace
 
@@ -96,6 +98,14 @@ struct Server::Impl {
   void handle_client_text(Client& c, std::string_view text);
   void reject_client_message(Client& c, std::string_view why);
   void refresh_scene();
+  /// Queues a text message; a client over its bounds is disconnected instead (false).
+  bool push_text(Client& c, std::shared_ptr<const std::string> msg);
+  /// Replaces the client's pending state frame (a slow client keeps only the newest).
+  void set_state(Client& c, std::shared_ptr<const std::string> msg);
+  /// Disconnects a client that does not keep up: closes its socket, which also aborts a
+  /// pending write.
+  void drop_slow(Client& c);
+  void note_queue(const Client& c);
   ServerStats stats() const noexcept;
   template <class F>
   void for_each_client(F&& f);
@@ -150,6 +160,8 @@ ServerStats Server::Impl::stats() const noexcept {
   s.commands_dropped = counters.commands_dropped;
   s.state_frames_sent = counters.state_frames_sent;
   s.state_frames_skipped = counters.state_frames_skipped;
+  s.clients_dropped_slow = counters.clients_dropped_slow;
+  s.max_client_queue_bytes = counters.max_client_queue_bytes;
   s.clients = counters.clients;
   return s;
 }
@@ -205,7 +217,7 @@ void Server::Impl::shutdown() {
       if (!bye)
         bye = std::make_shared<const std::string>(
             encode_metrics(session.metrics(), RunState::kStopped));
-      c->push_text(bye);
+      if (!push_text(*c, bye)) continue;
       c->closing = true;
       c->close_reason = websocket::close_reason(websocket::close_code::going_away, "session ended");
       c->notify();
@@ -316,8 +328,8 @@ asio::awaitable<void> Server::Impl::http_session(tcp::socket socket) {
       counters.ws_accepted++;
       counters.clients++;
       clients.push_back(c);
-      c->push_text(std::make_shared<const std::string>(encode_hello(scenarios, opt.stream_hz)));
-      if (scene_msg) c->push_text(scene_msg);
+      push_text(*c, std::make_shared<const std::string>(encode_hello(scenarios, opt.stream_hz)));
+      if (scene_msg) push_text(*c, scene_msg);
       asio::co_spawn(*ioc, ws_writer(c), asio::detached);
       asio::co_spawn(*ioc, ws_reader(c), asio::detached);
       co_return;
@@ -378,6 +390,8 @@ Response Server::Impl::handle_http(const Request& req) {
                              {"commands_dropped", st.commands_dropped},
                              {"state_frames_sent", st.state_frames_sent},
                              {"state_frames_skipped", st.state_frames_skipped},
+                             {"clients_dropped_slow", st.clients_dropped_slow},
+                             {"max_client_queue_bytes", st.max_client_queue_bytes},
                              {"clients", st.clients}};
       return make_response(req, http::status::ok, j.dump(), "application/json");
     }
@@ -408,8 +422,8 @@ Response Server::Impl::handle_http(const Request& req) {
 void Server::Impl::reject_client_message(Client& c, std::string_view why) {
   counters.messages_rejected++;
   c.n_errors++;
-  if (c.text.size() < kMaxQueuedText)
-    c.push_text(std::make_shared<const std::string>(encode_error(why, c.n_errors)));
+  if (c.text.size() < kMaxQueuedMessages / 2)
+    push_text(c, std::make_shared<const std::string>(encode_error(why, c.n_errors)));
   if (c.n_errors >= static_cast<std::uint64_t>(opt.max_errors_per_client) && !c.closing) {
     c.closing = true;
     c.close_reason =
@@ -427,7 +441,7 @@ void Server::Impl::handle_client_text(Client& c, std::string_view text) {
   }
   counters.messages_ok++;
   if (msg->kind == ClientMessage::Kind::kPing) {
-    c.push_text(std::make_shared<const std::string>(R"({"type":"pong"})"));
+    push_text(c, std::make_shared<const std::string>(R"({"type":"pong"})"));
     return;
   }
   const bool queued = session.post(msg->command);
@@ -438,8 +452,7 @@ void Server::Impl::handle_client_text(Client& c, std::string_view text) {
     // key messages come many per second: acknowledge only a dropped one
     if (queued) return;
   }
-  if (c.text.size() < kMaxQueuedText)
-    c.push_text(std::make_shared<const std::string>(encode_ack(msg->name, queued)));
+  push_text(c, std::make_shared<const std::string>(encode_ack(msg->name, queued)));
 }
 
 asio::awaitable<void> Server::Impl::ws_reader(std::shared_ptr<Client> c) {
@@ -502,20 +515,40 @@ asio::awaitable<void> Server::Impl::ws_writer(std::shared_ptr<Client> c) {
     if (!c->text.empty()) {
       const auto msg = c->text.front();
       c->text.pop_front();
+      // in frames of at most kFragmentBytes, each under the write timeout, so that a large
+      // scene to a slow but reading client is not mistaken for a client that does not read
       c->ws.text(true);
-      co_await c->ws.async_write(asio::buffer(*msg), asio::redirect_error(asio::use_awaitable, ec));
+      std::size_t off = 0;
+      do {
+        const std::size_t n = std::min(kFragmentBytes, msg->size() - off);
+        c->writing = true;
+        c->write_started = Clock::now();
+        co_await c->ws.async_write_some(off + n == msg->size(), asio::buffer(msg->data() + off, n),
+                                        asio::redirect_error(asio::use_awaitable, ec));
+        c->writing = false;
+        off += n;
+      } while (!ec && off < msg->size());
+      c->queued_bytes -= std::min(c->queued_bytes, msg->size());
     } else {
       const auto msg = std::move(c->state);
       c->state.reset();
+      c->queued_bytes -= std::min(c->queued_bytes, msg->size());
       c->ws.binary(true);
+      c->writing = true;
+      c->write_started = Clock::now();
       co_await c->ws.async_write(asio::buffer(*msg), asio::redirect_error(asio::use_awaitable, ec));
+      c->writing = false;
       if (!ec) counters.state_frames_sent++;
     }
     if (ec) break;
   }
   // close politely when we chose to, then count the client out
-  if (c->close_reason.code != websocket::close_code::none && c->ws.is_open())
+  if (c->close_reason.code != websocket::close_code::none && c->ws.is_open()) {
+    c->writing = true;  // (a peer that does not read the close frame is dropped too)
+    c->write_started = Clock::now();
     co_await c->ws.async_close(c->close_reason, asio::redirect_error(asio::use_awaitable, ec));
+    c->writing = false;
+  }
   c->closing = true;
   boost::system::error_code ignored;
   beast::get_lowest_layer(c->ws).socket().close(ignored);
@@ -528,12 +561,58 @@ void Server::Impl::refresh_scene() {
   scene_generation = std::max(scene->generation, snap->scene_generation);
   scene_name = scene->scenario_name;
   scene_msg = std::make_shared<const std::string>(encode_scene(*scene));
-  for_each_client([&](Client& c) { c.push_text(scene_msg); });
+  for_each_client([&](Client& c) { push_text(c, scene_msg); });
+}
+
+void Server::Impl::note_queue(const Client& c) {
+  if (c.queued_bytes > counters.max_client_queue_bytes.load(std::memory_order_relaxed))
+    counters.max_client_queue_bytes.store(c.queued_bytes, std::memory_order_relaxed);
+}
+
+bool Server::Impl::push_text(Client& c, std::shared_ptr<const std::string> msg) {
+  if (c.closing) return false;
+  // over a bound: this client does not keep up (one message larger than the byte bound still
+  // goes to a client that has nothing else queued)
+  if (c.text.size() >= kMaxQueuedMessages ||
+      (!c.text.empty() && c.queued_bytes + msg->size() > kMaxQueuedBytes)) {
+    drop_slow(c);
+    return false;
+  }
+  c.queued_bytes += msg->size();
+  c.text.push_back(std::move(msg));
+  note_queue(c);
+  c.notify();
+  return true;
+}
+
+void Server::Impl::set_state(Client& c, std::shared_ptr<const std::string> msg) {
+  if (c.state) {
+    counters.state_frames_skipped++;  // slow client: keep only the newest
+    c.queued_bytes -= std::min(c.queued_bytes, c.state->size());
+  }
+  c.queued_bytes += msg->size();
+  c.state = std::move(msg);
+  note_queue(c);
+  c.notify();
+}
+
+void Server::Impl::drop_slow(Client& c) {
+  if (!c.closing) counters.clients_dropped_slow++;
+  c.closing = true;
+  c.close_reason = {};
+  c.text.clear();
+  c.state.reset();
+  c.queued_bytes = 0;
+  boost::system::error_code ignored;
+  beast::get_lowest_layer(c.ws).socket().close(ignored);
+  c.notify();
 }
 
 asio::awaitable<void> Server::Impl::stream_loop() {
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / std::clamp(opt.stream_hz, 1.0, 250.0)));
+  const auto write_timeout =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt.write_timeout));
   const int metrics_every = std::max(
       1, static_cast<int>(std::lround(opt.stream_hz / std::clamp(opt.metrics_hz, 0.1, 50.0))));
   auto next = Clock::now();
@@ -547,6 +626,12 @@ asio::awaitable<void> Server::Impl::stream_loop() {
     if (!acceptor->is_open()) co_return;
     std::erase_if(clients, [](const std::weak_ptr<Client>& w) { return w.expired(); });
     if (clients.empty()) continue;  // nobody watching: leave the session alone
+    // a write that has made no progress for write_timeout: the client does not read
+    const auto now = Clock::now();
+    for (auto& w : clients) {
+      auto c = w.lock();
+      if (c && c->writing && now - c->write_started > write_timeout) drop_slow(*c);
+    }
 
     // newest snapshot; a new scene generation goes out before the state that refers to it
     if (!session.read_snapshot(*snap)) continue;
@@ -554,11 +639,7 @@ asio::awaitable<void> Server::Impl::stream_loop() {
     // make the server re-send the scene every tick)
     if (!scene_msg || snap->scene_generation > scene_generation) refresh_scene();
     const auto state = std::make_shared<const std::string>(encode_state(*snap));
-    for_each_client([&](Client& c) {
-      if (c.state) counters.state_frames_skipped++;  // slow client: keep only the newest
-      c.state = state;
-      c.notify();
-    });
+    for_each_client([&](Client& c) { set_state(c, state); });
 
     // metrics at a lower rate, and at once when the run state changes (Stop shows the report)
     const bool run_changed = snap->run != last_run;
@@ -566,14 +647,7 @@ asio::awaitable<void> Server::Impl::stream_loop() {
     if (run_changed || n % metrics_every == 0) {
       const auto metrics =
           std::make_shared<const std::string>(encode_metrics(session.metrics(), snap->run));
-      for_each_client([&](Client& c) {
-        if (c.text.size() >= kMaxQueuedText) {
-          c.closing = true;  // hopelessly behind
-          c.notify();
-          return;
-        }
-        c.push_text(metrics);
-      });
+      for_each_client([&](Client& c) { push_text(c, metrics); });
     }
   }
 }
@@ -583,6 +657,9 @@ Server::Server(LiveSession& session, ServerOptions options)
   if (!(impl_->opt.stream_hz >= 1.0 && impl_->opt.stream_hz <= 250.0))
     throw std::invalid_argument("web: stream_hz = " + std::to_string(impl_->opt.stream_hz) +
                                 " must be in [1, 250]");
+  if (!(impl_->opt.write_timeout >= 0.05 && impl_->opt.write_timeout <= 60.0))
+    throw std::invalid_argument("web: write_timeout = " + std::to_string(impl_->opt.write_timeout) +
+                                " s must be in [0.05, 60]");
   impl_->start();
 }
 

@@ -17,3 +17,7 @@ if(AF_NODE AND TARGET web_assets)
     ENVIRONMENT "AF_WEB_NODE_MODULES=${AF_WEB_NODE_MODULES}"
     SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS e2e)
 endif()
+
+# clients that never read, against a real haptic session (the haptic loop is not held up)
+af_test(web_slow_client_test SOURCES slow_client_test.cpp DEPS af_web af_runtime af_io
+        TIMEOUT 120)

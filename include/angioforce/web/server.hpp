@@ -1,7 +1,9 @@
 #pragma once
 /// The training-view server: HTTP (static assets + a small JSON API) and a WebSocket stream of
 /// the live session, on its own thread (Boost.Beast/Asio). It touches the session only through
-/// LiveSession's non-blocking calls, so it can never stall the haptic thread.
+/// LiveSession's non-blocking calls, so it can never stall the haptic thread; every write is
+/// asynchronous, and a client that does not read is disconnected once its queue exceeds a
+/// bound or a write makes no progress for `write_timeout` (docs/runtime.md "Web clients").
 ///
 /// HTTP routes (GET and HEAD only):
 ///   /ws                   WebSocket upgrade (Origin must match Host)
@@ -35,7 +37,15 @@ struct ServerOptions {
   /// [bytes] largest client message; a larger one closes the connection with code 1009
   std::size_t max_frame_bytes = 4096;
   int max_errors_per_client = 32;  ///< malformed messages before the connection is closed
+  /// [s] a client whose pending write (one frame, at most 64 KiB) has not completed for this
+  /// long is disconnected: it does not read. In [0.05, 60].
+  double write_timeout = 5.0;
 };
+
+/// Per-client bounds of what the server queues for a client that reads too slowly; beyond
+/// either, the client is disconnected (ServerStats::clients_dropped_slow).
+inline constexpr std::size_t kMaxQueuedMessages = 64;
+inline constexpr std::size_t kMaxQueuedBytes = std::size_t{64} << 20;  ///< [bytes]
 
 /// Counters, all monotonic except clients.
 struct ServerStats {
@@ -49,6 +59,9 @@ struct ServerStats {
   std::uint64_t commands_dropped = 0;   ///< LiveSession::post returned false
   std::uint64_t state_frames_sent = 0;
   std::uint64_t state_frames_skipped = 0;  ///< slow client: a newer frame replaced an unsent one
+  std::uint64_t clients_dropped_slow = 0;  ///< disconnected: queue over its bound or write stuck
+  /// [bytes] the most any one client ever had queued (text messages + the pending state frame)
+  std::uint64_t max_client_queue_bytes = 0;
   int clients = 0;
 };
 
