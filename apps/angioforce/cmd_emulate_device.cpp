@@ -94,7 +94,7 @@ void register_emulate_device(CLI::App& app) {
   cmd->add_option("--log", a->log, "write the received force commands to this CSV");
   cmd->add_option("--fault", a->faults,
                   "faults at playback times: stop@2.0,resume@2.5,garbage@3.0,drop@3.2:10,"
-                  "crc@t,version@t,truncate@t,range@t");
+                  "crc@t,version@t,truncate@t,range@t,hellospam@t:ms,repeatseq@t");
   cmd->add_option("--rate", a->rate, "motion sample rate [Hz]")->capture_default_str();
   cmd->add_option("--speed", a->speed, "[m/s] push speed without --trajectory")
       ->capture_default_str();

@@ -4,7 +4,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <stdexcept>
 #include <thread>
 
@@ -47,7 +49,29 @@ struct RunArgs {
 #endif
 };
 
+// a numeric option outside its range: one line naming the option, its value and the range
+void check_option(const char* name, double v, double lo, bool lo_open, double hi,
+                  const char* unit) {
+  if (std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) return;
+  char b[200];
+  std::snprintf(b, sizeof b, "%s %g: must be a finite number in %c%g, %g] %s", name, v,
+                lo_open ? '(' : '[', lo, hi, unit);
+  throw std::invalid_argument(b);
+}
+
+// every option that reaches the device or the loop's timing, before anything is opened
+void check_run_options(const RunArgs& a) {
+  check_option("--max-force", a.max_force, 0.0, true, kMaxForceLimit, "N");
+  check_option("--max-torque", a.max_torque, 0.0, true, kMaxTorqueLimit, "N m");
+  check_option("--slew", a.force_slew, 0.0, true, kMaxForceSlewLimit, "N/s");
+  check_option("--rate", a.rate, 10.0, false, 20000.0, "Hz");
+  check_option("--duration", a.duration, 0.0, false, 1e6, "s");
+  check_option("--force-threshold", a.force_threshold, 0.0, false, 1e3, "N");
+  check_option("--key-speed", a.key_speed, 0.0, false, 1.0, "m/s");
+}
+
 void run_command(RunArgs& a) {
+  check_run_options(a);
   SessionOptions o;
   o.device = a.device;
   o.scenario = a.scenario;
@@ -153,10 +177,12 @@ void run_command(RunArgs& a) {
     spdlog::info(
         "link: {} samples accepted, {} handshakes, {} watchdog trips, {} frames dropped "
         "(crc {}, version {}, length {}, type {}, payload {}, out of range {}), "
-        "{} garbage bytes, {} sequence gaps, {} forces sent",
+        "{} garbage bytes, {} sequence gaps, {} repeated and {} stale sequence numbers, "
+        "{} repeated samples dropped, {} hellos ({} acknowledged), {} forces sent",
         l.motion_accepted, l.handshakes, l.watchdog_trips, l.frames_dropped(), l.decoder.bad_crc,
         l.decoder.bad_version, l.decoder.bad_length, l.decoder.unknown_type, l.bad_payload,
-        l.out_of_range, l.decoder.bytes_skipped, l.sequence_gaps, l.forces_sent);
+        l.out_of_range, l.decoder.bytes_skipped, l.sequence_gaps, l.sequence_repeats,
+        l.sequence_stale, l.motion_repeated, l.hellos, l.hello_acks, l.forces_sent);
   }
   spdlog::info("metrics: {}", format_metrics(session.metrics()));
   if (!o.record_path.empty()) {
@@ -193,11 +219,15 @@ void register_run(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--feedback", a->feedback, "force commanded to the device: fused | proximal")
       ->capture_default_str();
-  cmd->add_option("--max-force", a->max_force, "safety clamp on the axial force [N]")
+  cmd->add_option("--max-force", a->max_force,
+                  "safety clamp on the axial force [N], (0, 100]; the device's declared maximum "
+                  "binds too")
       ->capture_default_str();
-  cmd->add_option("--max-torque", a->max_torque, "safety clamp on the torque [N m]")
+  cmd->add_option("--max-torque", a->max_torque,
+                  "safety clamp on the torque [N m], (0, 10]; the device's declared maximum "
+                  "binds too")
       ->capture_default_str();
-  cmd->add_option("--slew", a->force_slew, "safety slew-rate limit of the force [N/s]")
+  cmd->add_option("--slew", a->force_slew, "safety slew-rate limit of the force [N/s], (0, 1e7]")
       ->capture_default_str();
   cmd->add_option("--key-speed", a->key_speed, "virtual device push/pull speed [m/s]")
       ->capture_default_str();

@@ -3,3 +3,7 @@ af_test(runtime_safety_test SOURCES safety_test.cpp telemetry_test.cpp DEPS af_r
 af_test(runtime_session_test SOURCES session_test.cpp DEPS af_runtime af_io af_sim TIMEOUT 120)
 af_test(runtime_device_session_test SOURCES device_session_test.cpp DEPS af_runtime af_device
         af_io af_sim TIMEOUT 180)
+# `angioforce run` end to end: option checks, and the device's limit with a pty device
+af_test(runtime_run_cli_test SOURCES run_cli_test.cpp DEPS af_device af_io TIMEOUT 120)
+target_compile_definitions(runtime_run_cli_test PRIVATE AF_CLI_PATH="$<TARGET_FILE:angioforce>")
+add_dependencies(runtime_run_cli_test angioforce)

@@ -1,0 +1,110 @@
+// `angioforce run` end to end (the real binary, AF_CLI_PATH): every safety option is checked
+// with a one-line error before anything is opened, and with a device on a pseudo-terminal the
+// device's declared limit binds whatever the options say.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include "angioforce/device/emulator.hpp"
+#include "angioforce/device/transport.hpp"
+
+namespace af {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+class RunCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("af_run_cli_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  // runs `angioforce run <args>`; returns the exit code, stderr in err_
+  int run(const std::string& args) {
+    const std::string out = (dir_ / "stdout").string(), err = (dir_ / "stderr").string();
+    const std::string cmd = std::string("'") + AF_CLI_PATH + "' run " + args + " > '" + out +
+                            "' 2> '" + err + "' < /dev/null";
+    const int status = std::system(cmd.c_str());
+    err_ = read_file(err);
+    out_ = read_file(out);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  fs::path dir_;
+  std::string err_, out_;
+};
+
+TEST_F(RunCli, RefusesEverySafetyOptionOutsideItsRangeWithOneLine) {
+  // (a device that does not exist: reaching it would be a different error)
+  const std::string base = "--device serial:/nonexistent/angioforce-port --no-ui ";
+  struct Case {
+    const char* args;
+    const char* option;
+  };
+  for (const Case& c :
+       {Case{"--slew nan", "--slew"}, Case{"--slew -5", "--slew"}, Case{"--slew 0", "--slew"},
+        Case{"--slew inf", "--slew"}, Case{"--max-force -1", "--max-force"},
+        Case{"--max-force nan", "--max-force"}, Case{"--max-force 1e9", "--max-force"},
+        Case{"--max-force 0", "--max-force"}, Case{"--max-torque -1", "--max-torque"},
+        Case{"--max-torque nan", "--max-torque"}, Case{"--rate nan", "--rate"},
+        Case{"--rate 1e6", "--rate"}, Case{"--duration inf", "--duration"},
+        Case{"--duration -1", "--duration"}, Case{"--force-threshold nan", "--force-threshold"},
+        Case{"--key-speed nan", "--key-speed"}}) {
+    SCOPED_TRACE(c.args);
+    EXPECT_EQ(run(base + c.args), 1);
+    EXPECT_EQ(err_.rfind("angioforce: error: ", 0), 0u) << err_;
+    EXPECT_NE(err_.find(c.option), std::string::npos) << err_;
+    EXPECT_EQ(std::count(err_.begin(), err_.end(), '\n'), 1) << err_;
+  }
+}
+
+TEST_F(RunCli, TheDevicesDeclaredLimitBindsWithTheWidestOptions) {
+  std::string slave;
+  auto master = open_pty_master(slave);
+  EmulatorOptions eo;
+  eo.trajectory = make_constant_speed(0.03, 2.0);
+  eo.caps.max_force = 0.02;  // [N] far below what the engine asks for
+  eo.caps.max_torque = 1e-4;
+  DeviceEmulator emu(std::move(master), eo);
+  int rc = -1;
+  std::thread host([&] {
+    rc = run("--device serial:" + slave +
+             " --no-ui --no-realtime --scenario bend --set instrument.n_nodes=40 --max-force 100 "
+             "--max-torque 10 --slew 1e7 --duration 3");
+  });
+  const bool ok = emu.run();
+  host.join();
+  ASSERT_TRUE(ok) << err_;
+  EXPECT_EQ(rc, 0) << err_;
+  ASSERT_GT(emu.force_log().size(), 1000u);
+  bool clamped = false;
+  double largest = 0.0;
+  for (const auto& e : emu.force_log()) {
+    ASSERT_TRUE(std::isfinite(e.force) && std::isfinite(e.torque));
+    ASSERT_LE(std::abs(e.force), 0.02);
+    ASSERT_LE(std::abs(e.torque), 1e-4);
+    clamped |= (e.flags & proto::kForceClamped) != 0;
+    largest = std::max(largest, std::abs(e.force));
+  }
+  EXPECT_TRUE(clamped);
+  EXPECT_EQ(largest, 0.02);
+}
+
+}  // namespace
+}  // namespace af
