@@ -17,9 +17,11 @@
 namespace af::reference_detail {
 namespace {
 
-// the MJCF parser (tinyxml2) refuses elements nested deeper than 100; the chain nests one body
-// per capsule below <mujoco><worldbody><body driver>
-constexpr int kMaxSegments = 90;
+// the chain nests one body per capsule; the MJCF parser (tinyxml2) refuses elements nested
+// deeper than 100, so the chain is split into <include>d files of at most kChunkSegments bodies
+// (MuJoCo splices included files in after parsing, without that limit)
+constexpr int kChunkSegments = 80;
+constexpr int kMaxSegments = 400;
 constexpr double kContactsPerElement = 2.0;
 
 void require(bool ok, const std::string& what) {
@@ -52,6 +54,11 @@ struct Box {
   Vec3 centre;
   Mat3 axes;
   Vec3 half;
+  // the face's sector around its piece's axis (for the one-face contact filter)
+  Vec3 radial = Vec3::Zero();      // unit, from the axis to the face's centre line
+  Vec3 axis_point = Vec3::Zero();  // [m] a point on the piece's axis
+  Vec3 axis_dir = Vec3::Zero();    // unit axis
+  double cos_half_sector = 0.0;    // cos(pi / sides)
 };
 
 // a convex wall piece: a straight centerline run [a, b] with linearly varying radius
@@ -135,6 +142,10 @@ std::vector<Box> calc_ring(const Piece& pc, int sides, double offset, double thi
     bx.axes.col(1) = v;
     bx.axes.col(2) = g;
     bx.half = Vec3(0.5 * thickness, half_width, 0.5 * glen + 0.5 * (e_start + e_end));
+    bx.radial = u;
+    bx.axis_point = pc.a;
+    bx.axis_dir = t;
+    bx.cos_half_sector = std::cos(kPi / sides);
     out.push_back(bx);
   }
   return out;
@@ -165,7 +176,7 @@ struct WallBody {
 };
 
 void add_boxes(WallBody& wb, const std::vector<Box>& boxes, const std::string& prefix,
-               const Lumen* drop_inside) {
+               const Lumen* drop_inside, bool sector_user, const std::string& solref = "") {
   int k = 0;
   for (const Box& bx : boxes) {
     // a box whose inner face lies inside the lumen (another branch at a bifurcation) would block
@@ -176,12 +187,22 @@ void add_boxes(WallBody& wb, const std::vector<Box>& boxes, const std::string& p
     }
     wb.geoms += "      <geom name=\"" + prefix + std::to_string(k++) + "\" class=\"" +
                 prefix.substr(0, prefix.find('_')) + "\" type=\"box\" size=\"" + vec(bx.half) +
-                "\" pos=\"" + vec(bx.centre - wb.pos) + "\" quat=\"" + quat(bx.axes) + "\"/>\n";
+                "\" pos=\"" + vec(bx.centre - wb.pos) + "\" quat=\"" + quat(bx.axes) + "\"" +
+                (sector_user ? " user=\"" + vec(bx.radial) + " " + vec(bx.axis_point) + " " +
+                                   vec(bx.axis_dir) + " " + num(bx.cos_half_sector) + "\""
+                             : std::string()) +
+                (solref.empty() ? std::string() : " solref=\"" + solref + "\"") + "/>\n";
     wb.box.add(bx);
   }
 }
 
 }  // namespace
+
+std::string MjcfFiles::joined() const {
+  std::string out = main;
+  for (const MjcfFile& f : includes) out += "<!-- included file " + f.name + " -->\n" + f.text;
+  return out;
+}
 
 GeomKind geom_kind_from_name(const char* name) noexcept {
   if (name == nullptr) return GeomKind::kOther;
@@ -195,7 +216,8 @@ GeomKind geom_kind_from_name(const char* name) noexcept {
 ChainLayout calc_layout(const Model& m, const ReferenceOptions& opt, double max_insertion) {
   require(opt.n_segments >= 2 && opt.n_segments <= kMaxSegments,
           "n_segments = " + std::to_string(opt.n_segments) + " must be in [2, " +
-              std::to_string(kMaxSegments) + "] (MJCF nesting limit of one body tree)");
+              std::to_string(kMaxSegments) +
+              "] (one body per capsule; the step cost grows as N^2-N^3)");
   require(opt.wall_sides >= 6 && opt.wall_sides <= 64,
           "wall_sides = " + std::to_string(opt.wall_sides) + " must be in [6, 64]");
   require(std::isfinite(opt.sheath_margin) && opt.sheath_margin >= 0.0,
@@ -252,7 +274,7 @@ ChainLayout calc_layout(const Model& m, const ReferenceOptions& opt, double max_
   return c;
 }
 
-std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayout& c) {
+MjcfFiles make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayout& c) {
   const InstrumentParams& ip = m.spec.instrument;
   const double r = ip.radius;
   const double l = c.segment_length;
@@ -309,10 +331,22 @@ std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLa
         wb.pos = 0.5 * (pieces[pi].a + pieces[pi].b);
         const std::string tag = std::to_string(bi) + "_" + std::to_string(pi) + "_";
         const Lumen* drop = branches.size() > 1 ? &lumen : nullptr;
-        add_boxes(wb, calc_ring(pieces[pi], opt.wall_sides, 0.0, t_soft), "soft_" + tag, drop);
+        // a capsule lying on a piece shorter than itself (the finely sampled arc of a bend)
+        // touches several pieces, each with its two contacts: a piece carries the stiffness of
+        // the rod length it holds, so its contacts get K and D scaled by piece length / l
+        const double share =
+            opt.scale_short_pieces
+                ? std::min(1.0, (pieces[pi].b - pieces[pi].a).norm() / c.segment_length)
+                : 1.0;
+        auto solref_of = [&](double k, double d) {
+          return share < 1.0 ? num(-k * scale * share) + " " + num(-d * scale * share)
+                             : std::string();
+        };
+        add_boxes(wb, calc_ring(pieces[pi], opt.wall_sides, 0.0, t_soft), "soft_" + tag, drop,
+                  opt.one_face_per_capsule, solref_of(c.k_soft, c.d_soft));
         if (c.k_stiff > 0.0)
           add_boxes(wb, calc_ring(pieces[pi], opt.wall_sides, max_def, t_stiff), "stiff_" + tag,
-                    drop);
+                    drop, opt.one_face_per_capsule, solref_of(c.k_stiff, c.d_stiff));
         if (!wb.geoms.empty()) bodies.push_back(std::move(wb));
       }
     }
@@ -323,7 +357,7 @@ std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLa
     WallBody wb;
     wb.name = "sheath";
     wb.pos = 0.5 * (sh.a + sh.b);
-    add_boxes(wb, calc_ring(sh, 8, 0.0, 2.0e-3), "sheath_", nullptr);
+    add_boxes(wb, calc_ring(sh, 8, 0.0, 2.0e-3), "sheath_", nullptr, false);
     bodies.push_back(std::move(wb));
   }
 
@@ -347,7 +381,10 @@ std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLa
     << "\" integrator=\"Euler\" solver=\"Newton\" iterations=\"" << opt.solver_iterations
     << "\" tolerance=\"1e-10\" cone=\"" << (opt.elliptic_cone ? "elliptic" : "pyramidal")
     << "\" impratio=\"" << num(opt.impratio) << "\" jacobian=\"dense\"/>\n"
-    << "  <size nconmax=\"" << ncon << "\" njmax=\"" << 4 * ncon + 16 << "\"/>\n"
+    << "  <size nconmax=\"" << ncon << "\" njmax=\"" << 4 * ncon + 16 << "\""
+    << (opt.one_face_per_capsule ? " nuser_geom=\"" + std::to_string(kSectorUserSize) + "\""
+                                 : std::string())
+    << "/>\n"
     << "  <default>\n"
     << "    <geom contype=\"0\" conaffinity=\"0\" rgba=\"0.8 0.3 0.3 0.3\"/>\n"
     << "    <default class=\"soft\"><geom conaffinity=\"1\" priority=\"1\" condim=\"" << condim
@@ -374,27 +411,45 @@ std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLa
     << "      <joint name=\"roll\" type=\"hinge\" axis=\"1 0 0\"/>\n"
     << "      <inertial pos=\"0 0 0\" mass=\"" << num(c.segment_mass) << "\" diaginertia=\""
     << vec(Vec3::Constant(c.segment_mass * l * l)) << "\"/>\n";
-  std::string indent = "      ";
-  for (int i = 0; i < n; ++i) {
-    const double kb = i == 0 ? 2.0 * k_bend : k_bend;
-    x << indent << "<body name=\"seg" << i << "\" pos=\"" << (i == 0 ? 0.0 : l) << " 0 0\">\n"
-      << indent << "  <joint name=\"bend_y" << i << "\" type=\"hinge\" axis=\"0 1 0\" "
-      << joint_attrs(kb) << "/>\n"
-      << indent << "  <joint name=\"bend_z" << i << "\" type=\"hinge\" axis=\"0 0 1\" "
-      << joint_attrs(kb) << "/>\n"
-      << indent << "  <joint name=\"twist" << i << "\" type=\"hinge\" axis=\"1 0 0\" "
-      << joint_attrs(k_twist) << "/>\n"
-      << indent << "  <geom name=\"wire" << i << "\" type=\"capsule\" fromto=\"0 0 0 " << num(l)
-      << " 0 0\" size=\"" << num(r) << "\" mass=\"" << num(c.segment_mass)
-      << "\" contype=\"1\" conaffinity=\"0\" rgba=\"0.2 0.4 0.9 1\"/>\n";
-    if (i == n - 1) x << indent << "  <site name=\"tip\" pos=\"" << num(l) << " 0 0\"/>\n";
-    indent += "  ";
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    indent.resize(indent.size() - 2);
-    x << indent << "</body>\n";
-  }
+  // the chain, one nested body per capsule; the MJCF parser refuses nesting deeper than 100,
+  // so every kChunkSegments capsules continue in an <include>d file (spliced in after parsing)
+  std::vector<MjcfFile> chunks;
+  auto write_chain = [&](std::ostringstream& out, int first, int last, std::string indent) {
+    for (int i = first; i < last; ++i) {
+      const double kb = i == 0 ? 2.0 * k_bend : k_bend;
+      out << indent << "<body name=\"seg" << i << "\" pos=\"" << (i == 0 ? 0.0 : l) << " 0 0\">\n"
+          << indent << "  <joint name=\"bend_y" << i << "\" type=\"hinge\" axis=\"0 1 0\" "
+          << joint_attrs(kb) << "/>\n"
+          << indent << "  <joint name=\"bend_z" << i << "\" type=\"hinge\" axis=\"0 0 1\" "
+          << joint_attrs(kb) << "/>\n"
+          << indent << "  <joint name=\"twist" << i << "\" type=\"hinge\" axis=\"1 0 0\" "
+          << joint_attrs(k_twist) << "/>\n"
+          << indent << "  <geom name=\"wire" << i << "\" type=\"capsule\" fromto=\"0 0 0 " << num(l)
+          << " 0 0\" size=\"" << num(r) << "\" mass=\"" << num(c.segment_mass)
+          << "\" contype=\"1\" conaffinity=\"0\" rgba=\"0.2 0.4 0.9 1\"/>\n";
+      if (i == n - 1) out << indent << "  <site name=\"tip\" pos=\"" << num(l) << " 0 0\"/>\n";
+      indent += "  ";
+    }
+    if (last < n) {
+      const std::string name = "chain_" + std::to_string(last) + ".xml";
+      out << indent << "<include file=\"" << name << "\"/>\n";
+      chunks.push_back(MjcfFile{name, std::string()});
+    }
+    for (int i = last - 1; i >= first; --i) {
+      indent.resize(indent.size() - 2);
+      out << indent << "</body>\n";
+    }
+  };
+  write_chain(x, 0, std::min(n, kChunkSegments), "      ");
   x << "    </body>\n  </worldbody>\n";
+  for (int first = kChunkSegments; first < n; first += kChunkSegments) {
+    std::ostringstream cx;
+    cx << "<mujoco>\n";
+    const std::size_t slot = chunks.size() - 1;
+    write_chain(cx, first, std::min(n, first + kChunkSegments), "  ");
+    cx << "</mujoco>\n";
+    chunks[slot].text = cx.str();
+  }
 
   // static wall bodies never collide with each other, but MuJoCo 2.2 would still test all geom
   // pairs of overlapping static bodies: exclude them body by body
@@ -416,7 +471,10 @@ std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLa
     << "\" solimp=\"0.99 0.99 0.001\"/>\n"
     << "  </equality>\n"
     << "</mujoco>\n";
-  return x.str();
+  MjcfFiles files;
+  files.main = x.str();
+  files.includes = std::move(chunks);
+  return files;
 }
 
 }  // namespace af::reference_detail

@@ -9,6 +9,10 @@
 
 namespace af::reference_detail {
 
+/// Wall faces carry their sector in geom_user (one-face contact filter): radial direction (3),
+/// a point on the piece's axis (3), the axis (3), cos(pi / sides) (1). Other geoms: zeros.
+constexpr int kSectorUserSize = 10;
+
 /// What a geom of the reference model is, by its name prefix.
 enum class GeomKind { kOther, kWire, kSoftWall, kStiffWall, kSheath };
 
@@ -31,8 +35,23 @@ struct ChainLayout {
 /// Chain layout for the model and options (validates both; throws std::invalid_argument).
 ChainLayout calc_layout(const Model& m, const ReferenceOptions& opt, double max_insertion);
 
+/// One file of the MJCF model (name as the <include> refers to it, and its text).
+struct MjcfFile {
+  std::string name;
+  std::string text;
+};
+
+/// The model: the main file and, for long chains, the files it includes (each continues the
+/// capsule chain of the one before: one body tree nested deeper than the XML parser allows).
+struct MjcfFiles {
+  std::string main;
+  std::vector<MjcfFile> includes;
+  /// the main file followed by each included file after a comment naming it (for reading)
+  std::string joined() const;
+};
+
 /// The MJCF text; geom names carry their kind ("wire", "soft", "stiff", "sheath" prefixes).
-std::string make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayout& c);
+MjcfFiles make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayout& c);
 
 GeomKind geom_kind_from_name(const char* name) noexcept;
 

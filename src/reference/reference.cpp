@@ -21,9 +21,36 @@ using reference_detail::GeomKind;
 // MuJoCo reports fatal errors through a process-wide hook that must not return; by default it
 // prints and calls exit(). We turn them into exceptions (x86-64 Linux unwinds through C frames)
 // and keep warnings silent: the library never prints, divergence is checked from mjData.
+// MuJoCo's contact filter, replaced by one that keeps its contype/conaffinity rule and lets a
+// capsule touch a wall face only when the capsule's centre lies in that face's angular sector
+// around its piece's axis (the sector data sit in geom_user; geoms without it are not
+// filtered). Stateless: it reads only the model and the positions of this step.
+int one_face_filter(const mjModel* m, mjData* d, int g1, int g2) {
+  if (!((m->geom_contype[g1] & m->geom_conaffinity[g2]) ||
+        (m->geom_contype[g2] & m->geom_conaffinity[g1])))
+    return 1;
+  const int nu = m->nuser_geom;
+  if (nu < reference_detail::kSectorUserSize) return 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const int face = pass == 0 ? g1 : g2;
+    const int other = pass == 0 ? g2 : g1;
+    const mjtNum* u = m->geom_user + static_cast<std::ptrdiff_t>(nu) * face;
+    if (!(u[9] > 0.0)) continue;
+    const Vec3 radial(u[0], u[1], u[2]), a(u[3], u[4], u[5]), t(u[6], u[7], u[8]);
+    const Vec3 p(d->geom_xpos[3 * other], d->geom_xpos[3 * other + 1], d->geom_xpos[3 * other + 2]);
+    Vec3 q = p - a;
+    q -= q.dot(t) * t;
+    const double len = q.norm();
+    // a hair of overlap at the sector edges, so that no centre falls between two sectors
+    return radial.dot(q) >= (u[9] - 1e-9) * len ? 0 : 1;
+  }
+  return 0;
+}
+
 void install_mujoco_hooks() {
   static std::once_flag once;
   std::call_once(once, [] {
+    mjcb_contactfilter = one_face_filter;
     mju_user_error = [](const char* msg) {
       throw std::runtime_error(std::string("MuJoCo: ") + msg);
     };
@@ -74,7 +101,8 @@ ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double m
   install_mujoco_hooks();
   Impl& s = *impl_;
   s.layout = reference_detail::calc_layout(m, opt, std::max(max_insertion, initial_insertion));
-  s.xml = reference_detail::make_mjcf(m, opt, s.layout);
+  const reference_detail::MjcfFiles files = reference_detail::make_mjcf(m, opt, s.layout);
+  s.xml = files.joined();
   s.max_deformation = m.spec.forces.collision.max_deformation;
   s.mass_damping = m.spec.mass_damping;
 
@@ -82,10 +110,14 @@ ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double m
   std::unique_ptr<mjVFS, VfsDeleter> vfs(new mjVFS);
   mj_defaultVFS(vfs.get());
   const char* fname = "angioforce-reference.xml";
-  if (mj_makeEmptyFileVFS(vfs.get(), fname, static_cast<int>(s.xml.size())) != 0)
-    throw std::runtime_error("reference: MuJoCo virtual file system refused the model");
-  const int fi = mj_findFileVFS(vfs.get(), fname);
-  std::memcpy(vfs->filedata[fi], s.xml.data(), s.xml.size());
+  auto add_file = [&](const std::string& name, const std::string& text) {
+    if (mj_makeEmptyFileVFS(vfs.get(), name.c_str(), static_cast<int>(text.size())) != 0)
+      throw std::runtime_error("reference: MuJoCo virtual file system refused " + name);
+    const int fi = mj_findFileVFS(vfs.get(), name.c_str());
+    std::memcpy(vfs->filedata[fi], text.data(), text.size());
+  };
+  add_file(fname, files.main);
+  for (const reference_detail::MjcfFile& f : files.includes) add_file(f.name, f.text);
   char err[1000] = "";
   s.model.reset(mj_loadXML(fname, vfs.get(), err, sizeof err));
   if (!s.model) throw std::runtime_error(std::string("reference: MuJoCo compile error: ") + err);
@@ -229,7 +261,7 @@ StepReport ReferenceSim::step(const DeviceInput& input) {
 
 std::string build_mjcf(const Model& m, const ReferenceOptions& opt, double max_insertion) {
   const reference_detail::ChainLayout c = reference_detail::calc_layout(m, opt, max_insertion);
-  return reference_detail::make_mjcf(m, opt, c);
+  return reference_detail::make_mjcf(m, opt, c).joined();
 }
 
 std::vector<StepReport> run_reference(const Model& m, const Trajectory& traj,

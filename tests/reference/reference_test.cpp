@@ -10,6 +10,7 @@
 #include <string>
 
 #include "angioforce/io/trace.hpp"
+#include "angioforce/sim/simulate.hpp"
 #include "angioforce/sim/trajectory.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
 
@@ -64,6 +65,26 @@ TEST(ReferenceChain, TwistJointsCarryGJOverL) {
   EXPECT_NE(xml.find(buf), std::string::npos) << buf;
 }
 
+// A chain longer than the XML parser's nesting limit (100 elements) is split into included files
+// and still compiles to one body tree: 120 capsules, the tip at the chain length from the driver.
+TEST(ReferenceChain, LongChainCompilesThroughIncludedFiles) {
+  const Model m = bend_model("paper-catheter");
+  ReferenceOptions opt;
+  opt.n_segments = 120;
+  opt.with_wall = false;
+  opt.chain_length = 0.12;
+  ReferenceSim sim(m, opt, opt.chain_length, 0.05);
+  EXPECT_EQ(sim.n_segments(), 120);
+  EXPECT_NE(sim.mjcf().find("<include file=\"chain_80.xml\"/>"), std::string::npos);
+  const std::vector<Vec3> c = sim.capsule_centres();
+  ASSERT_EQ(c.size(), 120u);
+  // straight along the access direction, tip advanced by the initial insertion (1e-9 m)
+  const Vec3 dir = m.spec.access.direction.normalized();
+  const Vec3 tip_expected = m.spec.access.point + 0.05 * dir;
+  EXPECT_LT((sim.tip_position() - tip_expected).norm(), 1e-9);
+  EXPECT_NEAR((c[119] - c[0]).dot(dir), 0.12 * 119.0 / 120.0, 1e-9);
+}
+
 TEST(ReferenceModel, MeshLumenIsRejectedClearly) {
   Model m = bend_model("paper-catheter");
   ReferenceOptions opt;
@@ -83,7 +104,7 @@ TEST(ReferenceModel, MeshLumenIsRejectedClearly) {
     EXPECT_NE(std::string(e.what()).find("mesh/CT lumens are out of scope"), std::string::npos)
         << e.what();
   }
-  opt.n_segments = 200;
+  opt.n_segments = 401;
   m = bend_model("paper-catheter");
   EXPECT_THROW((void)build_mjcf(m, opt, 0.05), std::invalid_argument);
 }
@@ -140,6 +161,45 @@ TEST(ReferenceBend, CatheterStaysInsideTheTubeThroughTheBend) {
       "worst centre clearance %.3g mm, max f_collision %.3g N, max f_proximal %.3g N, "
       "max contacts %d\n",
       worst * 1e3, max_fc, max_fp, max_contacts);
+}
+
+// The two engines agree on the wall force when the reference presses the wall along one normal
+// per capsule, as our element does, and each wall piece carries the stiffness of the rod length
+// it holds (docs/reference-engine.md "Agreement between the engines"): a fast push through the
+// bend, mean f_collision over the contact phase within 10 % of ours (measured: +3.5 %). Letting
+// a capsule touch every face it reaches (the thick catheter then presses ~3 faces of the
+// 12-gon: a stiffer wall) reads well above ours (+15 %), which shows the check can fail.
+TEST(ReferenceAgreement, BendCollisionForceMatchesOurEngineWithOneFacePerCapsule) {
+  const Model m = bend_model("paper-catheter");
+  const Trajectory traj = make_constant_speed(0.02, 4.0);  // 8 cm: through the bend
+  auto mean_in_contact = [](const std::vector<StepReport>& r, double t_from) {
+    double sum = 0.0;
+    long n = 0;
+    for (const StepReport& s : r)
+      if (s.t >= t_from) {
+        sum += s.f_collision;
+        ++n;
+      }
+    return n > 0 ? sum / static_cast<double>(n) : 0.0;
+  };
+  const std::vector<StepReport> ours = simulate(m, traj);
+  double t_contact = -1.0;
+  for (const StepReport& s : ours)
+    if (s.contacts > 0 && t_contact < 0.0) t_contact = s.t;
+  ASSERT_GT(t_contact, 0.0) << "our rod never touched the bend";
+  const double t_from = t_contact + 0.5;
+  ReferenceOptions opt;
+  opt.n_segments = 24;
+  const double ref_one = mean_in_contact(run_reference(m, traj, opt), t_from);
+  opt.one_face_per_capsule = false;
+  const double ref_all = mean_in_contact(run_reference(m, traj, opt), t_from);
+  const double o = mean_in_contact(ours, t_from);
+  std::printf(
+      "mean f_collision from t = %.2f s: ours %.4f N, reference one face %.4f N, all faces "
+      "%.4f N\n",
+      t_from, o, ref_one, ref_all);
+  EXPECT_NEAR(ref_one, o, 0.10 * o);
+  EXPECT_GT(ref_all, 1.10 * o);
 }
 
 TEST(ReferenceTrace, HasTheDocumentedColumnsWithFlowEmpty) {

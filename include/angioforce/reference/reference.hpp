@@ -21,12 +21,21 @@ namespace af {
 /// How the scenario is discretized and mapped onto MuJoCo. Defaults are those documented in
 /// docs/reference-engine.md; every physical parameter comes from the Model.
 struct ReferenceOptions {
-  int n_segments = 30;  ///< capsules in the chain (2..90: MJCF nesting limit)
+  int n_segments = 30;  ///< capsules in the chain (2..400)
   /// [m] chain length; <= 0: the trajectory's largest insertion plus `sheath_margin`
   double chain_length = 0.0;
   double sheath_margin = 0.01;  ///< [m] chain kept behind the access point at full insertion
   bool with_wall = true;        ///< false: no vessel wall and no sheath (free chain, for tests)
   int wall_sides = 12;          ///< boxes per ring around the centerline (>= 6)
+  /// a capsule touches only the face of each ring whose angular sector holds its centre, as the
+  /// paper's element presses the wall along one normal (docs/reference-engine.md); false lets
+  /// it touch every face it reaches (a thick instrument then presses ~3 faces of a 12-gon)
+  bool one_face_per_capsule = true;
+  /// a wall piece shorter than a capsule (a bend's arc is sampled every <= 2 degrees) carries
+  /// the stiffness of the rod length it holds: its contacts' K and D are scaled by
+  /// piece length / capsule length (docs/reference-engine.md); false gives every piece the full
+  /// per-contact K, so a capsule on an arc touching k pieces is ~k times too stiff
+  bool scale_short_pieces = true;
   double sheath_clearance = 0.3e-3;  ///< [m] radial play of the chain in the straight sheath
   /// [s] joint armature = k tau^2 (stabilizes light segments; MuJoCo notes)
   double armature_time = 0.03;
