@@ -35,7 +35,7 @@ struct RunArgs {
   std::string listen = "127.0.0.1:8080";
   bool no_ui = false;
   double force_threshold = 0.5;
-  std::string feedback = "fused";
+  std::string feedback = "hand";
   double max_force = 5.0;
   double max_torque = 0.05;
   double force_slew = 200.0;
@@ -62,12 +62,14 @@ void run_command(RunArgs& a) {
   o.safety.max_force = a.max_force;
   o.safety.max_torque = a.max_torque;
   o.safety.force_slew = a.force_slew;
-  if (a.feedback == "fused")
+  if (a.feedback == "hand")
+    o.feedback = FeedbackForce::kHand;
+  else if (a.feedback == "fused")
     o.feedback = FeedbackForce::kFused;
   else if (a.feedback == "proximal")
     o.feedback = FeedbackForce::kProximal;
   else
-    throw std::invalid_argument("--feedback '" + a.feedback + "' must be fused or proximal");
+    throw std::invalid_argument("--feedback '" + a.feedback + "' must be hand, fused or proximal");
   if (!a.weights.empty()) {
     o.weights = load_weights_json(a.weights);
     o.weights_source = a.weights;
@@ -189,9 +191,13 @@ void register_run(CLI::App& app) {
   cmd->add_option("--listen", a->listen, "training view address (not in this build)");
 #endif
   cmd->add_flag("--no-ui", a->no_ui, "do not start the training view");
-  cmd->add_option("--force-threshold", a->force_threshold, "warning threshold on |f_proximal| [N]")
+  cmd->add_option("--force-threshold", a->force_threshold,
+                  "warning threshold on |force commanded| [N]")
       ->capture_default_str();
-  cmd->add_option("--feedback", a->feedback, "force commanded to the device: fused | proximal")
+  cmd->add_option(
+         "--feedback", a->feedback,
+         "force commanded to the device: hand (f_proximal with the calibrated component gains on "
+         "its motion shares; docs/physics.md §7) | fused (the paper's F_z) | proximal")
       ->capture_default_str();
   cmd->add_option("--max-force", a->max_force, "safety clamp on the axial force [N]")
       ->capture_default_str();

@@ -147,6 +147,9 @@ AlignedTrace align_trace(const std::vector<StepReport>& reference,
   for (int i = 0; i < kNumComponents; ++i)
     a.ours[i] = resample([i](const StepReport& r) { return r.components()[i]; }, kColumns[i]);
   a.ours_proximal = resample([](const StepReport& r) { return r.f_proximal; }, "f_proximal");
+  for (int i = 0; i < kNumComponents; ++i)
+    a.ours_motion[i] = resample([i](const StepReport& r) { return r.proximal_motion_parts[i]; },
+                                "proximal_motion_parts");
   return a;
 }
 
@@ -174,14 +177,23 @@ CombinedSignals combine(const AlignedTrace& trace, const CalibResult& r) {
   c.fused.assign(n, 0.0);
   c.unfused.assign(n, 0.0);
   c.least_squares.assign(n, 0.0);
+  c.fused_relative.assign(n, 0.0);
+  c.hand.assign(n, 0.0);
+  const bool has_motion = trace.ours_motion[0].size() == n;
   for (std::size_t k = 0; k < n; ++k) {
+    std::array<double, kNumComponents> motion{};
     for (int i = 0; i < kNumComponents; ++i) {
+      if (has_motion) motion[i] = trace.ours_motion[i][k];
       if (!r.used[i]) continue;
       const double f = trace.ours[i][k];
       c.fused[k] += r.weights.w[i] * f;
       c.unfused[k] += f;
       c.least_squares[k] += r.gains[i] * f;
+      c.fused_relative[k] += r.weights_relative.w[i] * f;
     }
+    c.hand[k] = k < trace.ours_proximal.size()
+                    ? calc_hand_force(trace.ours_proximal[k], motion, r.weights)
+                    : 0.0;
   }
   return c;
 }
@@ -190,11 +202,12 @@ namespace {
 
 // errors of the three combinations over a set of traces, samples pooled
 SetErrors set_errors(const std::vector<const AlignedTrace*>& set, const CalibResult& r) {
-  std::vector<double> fused, unfused, ls, ref, prox, ref_prox;
+  std::vector<double> fused, unfused, ls, ref, prox, ref_prox, fused_rel, hand;
   bool all_prox = true;
   for (const AlignedTrace* a : set) {
     const CombinedSignals c = combine(*a, r);
     fused.insert(fused.end(), c.fused.begin(), c.fused.end());
+    fused_rel.insert(fused_rel.end(), c.fused_relative.begin(), c.fused_relative.end());
     unfused.insert(unfused.end(), c.unfused.begin(), c.unfused.end());
     ls.insert(ls.end(), c.least_squares.begin(), c.least_squares.end());
     ref.insert(ref.end(), a->ref_total.begin(), a->ref_total.end());
@@ -202,6 +215,7 @@ SetErrors set_errors(const std::vector<const AlignedTrace*>& set, const CalibRes
     all_prox = all_prox && has_prox;
     if (has_prox) {
       prox.insert(prox.end(), a->ours_proximal.begin(), a->ours_proximal.end());
+      hand.insert(hand.end(), c.hand.begin(), c.hand.end());
       ref_prox.insert(ref_prox.end(), a->ref_proximal.begin(), a->ref_proximal.end());
     }
   }
@@ -209,7 +223,11 @@ SetErrors set_errors(const std::vector<const AlignedTrace*>& set, const CalibRes
   e.fused = calc_errors(fused, ref);
   e.unfused = calc_errors(unfused, ref);
   e.least_squares = calc_errors(ls, ref);
-  if (all_prox && !set.empty()) e.proximal = calc_errors(prox, ref_prox);
+  e.fused_relative = calc_errors(fused_rel, ref);
+  if (all_prox && !set.empty()) {
+    e.proximal = calc_errors(prox, ref_prox);
+    e.hand = calc_errors(hand, ref_prox);
+  }
   return e;
 }
 
@@ -256,6 +274,29 @@ CalibResult calibrate(const std::vector<AlignedTrace>& traces) {
   // weights (eq. 16) and sigma^2_min (eq. 15)
   r.weights = weights_from_variances(r.variance, r.used);
   r.weights.source = "calibration";
+
+  // the same from the variances of the relative error, sigma_i^2 / mean(F_i,ref^2): each
+  // component's error measured against its own size (docs/calibration.md, "Relative variances");
+  // and each component's own scale against its reference (for the hand feedback)
+  for (int i = 0; i < kNumComponents; ++i) {
+    if (!r.used[i]) continue;
+    double sum_ref2 = 0.0, sum_or = 0.0, sum_o2 = 0.0;
+    for (const AlignedTrace* a : train)
+      for (std::size_t k = 0; k < a->t.size(); ++k) {
+        sum_ref2 += a->ref[i][k] * a->ref[i][k];
+        sum_or += a->ours[i][k] * a->ref[i][k];
+        sum_o2 += a->ours[i][k] * a->ours[i][k];
+      }
+    if (!(sum_ref2 > 0.0))
+      throw InputError(std::string("calibrate: the reference's ") + component_name(i) +
+                       " force is zero on every training sample; its relative error is undefined");
+    r.variance_relative[i] = r.variance[i] / (sum_ref2 / static_cast<double>(n_train));
+    r.component_gains[i] = sum_o2 > 0.0 ? std::max(0.0, sum_or / sum_o2) : 1.0;
+  }
+  r.weights_relative = weights_from_variances(r.variance_relative, r.used);
+  r.weights_relative.source = "calibration (relative variances)";
+  r.weights.component_gains = r.component_gains;
+  r.weights_relative.component_gains = r.component_gains;
 
   // least-squares gains of our used components to the reference total, no sum-to-one
   std::vector<int> cols;

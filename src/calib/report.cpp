@@ -20,6 +20,7 @@ constexpr const char* kOurs = "#1f77b4";
 constexpr const char* kRef = "#111111";
 constexpr const char* kUnfused = "#ff7f0e";
 constexpr const char* kLs = "#2ca02c";
+constexpr const char* kRelative = "#9467bd";
 
 std::string fmt(double v, int sig = 4) {
   char buf[48];
@@ -110,10 +111,31 @@ std::vector<Figure> trace_figures(const AlignedTrace& a, const CalibResult& r, i
     p.series.push_back({"fused (weights, eq. 12)", a.t, to_mn(c.fused), kOurs, false, 1.6});
     p.series.push_back({"unfused (plain sum)", a.t, to_mn(c.unfused), kUnfused, false, 1.6});
     p.series.push_back({"least-squares gains", a.t, to_mn(c.least_squares), kLs, true, 1.4});
+    p.series.push_back(
+        {"fused (relative variances)", a.t, to_mn(c.fused_relative), kRelative, true, 1.4});
     figs.push_back({p.id + ".svg",
-                    "Fig. 12: the reference total (black) and our three combinations of the "
+                    "Fig. 12: the reference total (black) and our combinations of the "
                     "component forces: fused with the calibrated weights (blue), the plain sum "
-                    "(orange) and the least-squares gains (green, dashed).",
+                    "(orange), the least-squares gains (green, dashed) and fused with the "
+                    "weights from the relative variances (purple, dashed).",
+                    svg_line_plot(p)});
+  }
+
+  // the force at the hand: reference f_proximal, ours, and what the default feedback commands
+  if (!a.ref_proximal.empty() && std::isfinite(a.ref_proximal.front())) {
+    PlotSpec p;
+    p.id = "hand-" + tag;
+    p.title = "Force at the hand \u2014 " + which;
+    p.x_label = x_label;
+    p.y_label = "axial force at the hand [mN]";
+    p.series.push_back({"reference f_proximal", a.t, to_mn(a.ref_proximal), kRef, false, 1.8});
+    p.series.push_back({"ours f_proximal", a.t, to_mn(a.ours_proximal), kOurs, false, 1.6});
+    p.series.push_back({"commanded (hand feedback)", a.t, to_mn(c.hand), kLs, true, 1.4});
+    figs.push_back({p.id + ".svg",
+                    "The force at the hand: the reference's f_proximal (black), ours (blue) and "
+                    "the force the default feedback commands to the device (green, dashed; "
+                    "f_proximal with each component's motion share scaled by its component "
+                    "gain).",
                     svg_line_plot(p)});
   }
 
@@ -147,10 +169,13 @@ std::string error_rows(const json& doc, const std::string& set, const std::strin
     const char* name;
     const char* paper;
   };
-  const Row rows[] = {{"fused", "fused (eq. 12, calibrated weights)", "/paper/mean_abs_fused_N"},
-                      {"unfused", "unfused (plain sum)", "/paper/mean_abs_unfused_N"},
-                      {"least_squares", "least-squares gains", ""},
-                      {"proximal", "f_proximal (hand reaction)", ""}};
+  const Row rows[] = {
+      {"fused", "fused (eq. 12, calibrated weights)", "/paper/mean_abs_fused_N"},
+      {"unfused", "unfused (plain sum)", "/paper/mean_abs_unfused_N"},
+      {"fused_relative", "fused (eq. 12, weights from relative variances)", ""},
+      {"least_squares", "least-squares gains", ""},
+      {"proximal", "f_proximal (hand reaction) vs reference f_proximal", ""},
+      {"hand", "commanded to the hand (default feedback) vs reference f_proximal", ""}};
   for (const Row& row : rows) {
     const std::string p = base + row.key + "/";
     if (!doc.contains(json::json_pointer(p + "mean_abs_N"))) continue;
@@ -219,15 +244,20 @@ std::vector<std::string> write_report(const std::string& dir, const CalibResult&
   // weights table
   h += "<h2>Weights</h2>\n<table><tr><th>component</th><th>used</th><th>&sigma;<sub>i</sub>"
        "<sup>2</sup> [mN<sup>2</sup>]</th><th>weight W<sub>i</sub> (eq. 16)</th><th>paper "
-       "W<sub>i</sub></th><th>least-squares gain g<sub>i</sub></th></tr>\n";
+       "W<sub>i</sub></th><th>least-squares gain g<sub>i</sub></th><th>relative variance "
+       "[-]</th><th>W<sub>i</sub> from relative variances</th><th>component gain (hand)</th>"
+       "</tr>\n";
   for (int i = 0; i < kNumComponents; ++i) {
     const std::string c = component_name(i);
     h += "<tr><td>" + c + "</td><td>" + (r.used[i] ? "yes" : "no (no reference)") + "</td>" +
          cell(doc, "/variances_N2/" + c, 1e6) + cell(doc, "/weights/" + c) +
-         cell(doc, "/paper/weights/" + c) + cell(doc, "/gains/" + c) + "</tr>\n";
+         cell(doc, "/paper/weights/" + c) + cell(doc, "/gains/" + c) +
+         cell(doc, "/variances_relative/" + c) + cell(doc, "/weights_relative/" + c) +
+         cell(doc, "/component_gains/" + c) + "</tr>\n";
   }
   h += "<tr><td>&sigma;<sup>2</sup><sub>min</sub> (eq. 15)</td><td></td>" +
-       cell(doc, "/sigma2_min_N2", 1e6) + "<td></td><td></td><td></td></tr>\n</table>\n";
+       cell(doc, "/sigma2_min_N2", 1e6) +
+       "<td></td><td></td><td></td><td></td><td></td><td></td></tr>\n</table>\n";
   h += "<p>&sigma;<sub>i</sub><sup>2</sup> is the mean squared difference between our component "
        "force and the reference's over every training sample. W<sub>i</sub> = 1 / "
        "(&sigma;<sub>i</sub><sup>2</sup> &Sigma;<sub>k</sub> 1/&sigma;<sub>k</sub><sup>2</sup>) "
@@ -237,7 +267,10 @@ std::vector<std::string> write_report(const std::string& dir, const CalibResult&
        std::string(doc.value("reference_total", "") == "f_sum"
                        ? "the reference's <code>f_sum</code> column"
                        : "the sum of the reference's component columns") +
-       ".</p>\n";
+       ". The relative variance is &sigma;<sub>i</sub><sup>2</sup> / mean(F<sub>i,ref</sub>"
+       "<sup>2</sup>): each component's error against its own size. The component gain is each "
+       "component's least-squares scale against its own reference; the default hand feedback "
+       "applies it to the component's motion share of the proximal reaction.</p>\n";
 
   // errors table
   h += "<h2>Errors of the total force against the reference</h2>\n<table><tr><th>set</th>"

@@ -25,8 +25,10 @@ json stats_json(const ErrorStats& e) {
 json set_json(const SetErrors& s) {
   json j{{"fused", stats_json(s.fused)},
          {"unfused", stats_json(s.unfused)},
-         {"least_squares", stats_json(s.least_squares)}};
+         {"least_squares", stats_json(s.least_squares)},
+         {"fused_relative", stats_json(s.fused_relative)}};
   j["proximal"] = s.proximal ? stats_json(*s.proximal) : json(nullptr);
+  j["hand"] = s.hand ? stats_json(*s.hand) : json(nullptr);
   return j;
 }
 
@@ -57,6 +59,14 @@ json weights_to_json(const CalibResult& r, const Provenance& p) {
   doc["variances_N2"] = per_component(r.variance, r.used);
   doc["sigma2_min_N2"] = r.weights.sigma2_min ? json(*r.weights.sigma2_min) : json();
   doc["gains"] = per_component(r.gains, r.used);
+  // beside eq. 16: weights from the variances of the relative error, and each component's own
+  // scale against its reference (read back as the hand feedback's gains)
+  json wr = json::object();
+  for (int i = 0; i < kNumComponents; ++i)
+    wr[component_name(i)] = r.used[i] ? r.weights_relative.w[i] : 0.0;
+  doc["weights_relative"] = wr;
+  doc["variances_relative"] = per_component(r.variance_relative, r.used);
+  doc["component_gains"] = per_component(r.component_gains, r.used);
   doc["reference_total"] = r.ref_total_is_f_sum ? "f_sum" : "sum of reference components";
   // errors against the reference total, pooled over each set, and per trace
   json errors;

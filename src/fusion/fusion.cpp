@@ -1,6 +1,7 @@
 // Inverse-variance weighted fusion, paper §IV.A eq. (12)-(16).
 #include "angioforce/fusion/fusion.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -103,6 +104,20 @@ double calc_fused_force(const FusionWeights& weights,
     fz += weights.w[i] * f[i];
   }
   return std::isfinite(fz) ? fz : 0.0;
+}
+
+double calc_hand_force(double f_proximal, const std::array<double, kNumComponents>& motion_parts,
+                       const FusionWeights& weights) noexcept {
+  // the physical reaction, plus the calibrated correction of each component's motion share
+  if (!std::isfinite(f_proximal)) return 0.0;
+  double f = f_proximal;
+  for (int i = 0; i < kNumComponents; ++i) {
+    const double g = weights.component_gains[i];
+    const double part = motion_parts[i];
+    if (!weights.used[i] || !std::isfinite(g) || !std::isfinite(part)) continue;
+    f += (std::clamp(g, 0.0, kMaxHandGain) - 1.0) * part;
+  }
+  return std::isfinite(f) ? f : 0.0;
 }
 
 }  // namespace af

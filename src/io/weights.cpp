@@ -102,6 +102,21 @@ FusionWeights load_weights_json(const std::string& path) {
     }
     fw.sigma2_min = sit->get<double>();
   }
+  // component_gains: {component: g}, optional (1 when absent or null): each component's
+  // calibrated scale, which the hand feedback applies to its motion share
+  if (const auto git = j.find("component_gains"); git != j.end() && !git->is_null()) {
+    if (!git->is_object())
+      throw InputError(at + "component_gains must be an object {component: g}");
+    for (const auto& [name, value] : git->items()) {
+      const int c = component_index(name);
+      if (c < 0) throw InputError(at + "unknown key component_gains." + name);
+      if (value.is_null()) continue;
+      if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() < 0.0)
+        throw InputError(at + "component_gains." + name + " = " + value.dump() +
+                         " must be a finite number >= 0");
+      fw.component_gains[c] = value.get<double>();
+    }
+  }
   fw.source = path;
   return fw;
 }

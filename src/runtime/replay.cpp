@@ -57,7 +57,7 @@ ReplayResult replay_recording(const std::string& path) {
   }
   const double rate = header.value("rate", 1000.0);
   SafetyFilter safety(limits);
-  const bool proximal = header.value("feedback", std::string("fused")) == "proximal";
+  const std::string feedback = header.value("feedback", std::string("fused"));
 
   std::map<std::uint64_t, std::string> scene_json;
   for (const auto& s : rec.scenes) scene_json[s.generation] = s.json;
@@ -98,7 +98,11 @@ ReplayResult replay_recording(const std::string& path) {
     l.max_torque = t.max_torque;
     safety.set_limits(l);
     const bool active = (t.flags & kTickSafetyActive) != 0;
-    const double fb = proximal ? scene->state.report.f_proximal : scene->state.report.f_fused;
+    const StepReport& r = scene->state.report;
+    double fb = r.f_fused;
+    if (feedback == "proximal") fb = r.f_proximal;
+    if (feedback == "hand")
+      fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, scene->model.spec.fusion);
     safety.apply(fb, scene->state.report.torque_proximal, 1.0 / rate, active);
     if (!same_bits(safety.force(), t.force_command) ||
         !same_bits(safety.torque(), t.torque_command)) {

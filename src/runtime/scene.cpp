@@ -53,6 +53,7 @@ nlohmann::json weights_to_json(const FusionWeights& w) {
   j["used"] = w.used;
   j["source"] = w.source;
   if (w.sigma2_min) j["sigma2_min"] = *w.sigma2_min;
+  j["component_gains"] = w.component_gains;
   return j;
 }
 
@@ -62,6 +63,8 @@ FusionWeights weights_from_json(const nlohmann::json& j) {
   w.used = j.at("used").get<std::array<bool, kNumComponents>>();
   w.source = j.value("source", std::string("recording"));
   if (j.contains("sigma2_min")) w.sigma2_min = j["sigma2_min"].get<double>();
+  if (j.contains("component_gains"))
+    w.component_gains = j["component_gains"].get<std::array<double, kNumComponents>>();
   return w;
 }
 

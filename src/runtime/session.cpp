@@ -263,7 +263,10 @@ void HapticSession::Impl::haptic_main() noexcept {
     const LinkState ls = device_mode ? link->state() : LinkState::kVirtual;
     const bool active = run == RunState::kRunning && (!device_mode || ls == LinkState::kConnected);
     const StepReport& r = cur->state.report;
-    const double fb = opt.feedback == FeedbackForce::kProximal ? r.f_proximal : r.f_fused;
+    double fb = r.f_fused;
+    if (opt.feedback == FeedbackForce::kProximal) fb = r.f_proximal;
+    if (opt.feedback == FeedbackForce::kHand)
+      fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, cur->model.spec.fusion);
     const std::uint8_t sflags = safety.apply(fb, r.torque_proximal, dt, active);
     if (device_mode) {
       // answer every sample; while not connected, keep sending the ramp until it is at zero
@@ -298,7 +301,7 @@ void HapticSession::Impl::haptic_main() noexcept {
     snap.link = ls;
     snap.run = run;
     snap.force_threshold = opt.force_threshold;
-    snap.force_warning = std::abs(r.f_proximal) > opt.force_threshold;
+    snap.force_warning = std::abs(safety.force()) > opt.force_threshold;  // what is commanded
     snap.frames_dropped = device_mode ? link->stats().frames_dropped() : 0;
     snap.excessive_deformation_events = metrics.excessive_deformation_events;
     const int n = std::min<int>(static_cast<int>(cur->state.x.size()), kMaxSnapshotNodes);
@@ -604,7 +607,9 @@ HapticSession::HapticSession(SessionOptions options) : impl_(std::make_unique<Im
     h["scenario"] = s.opt.scenario;
     h["overrides"] = s.opt.overrides;
     h["weights_source"] = s.opt.weights_source;
-    h["feedback"] = s.opt.feedback == FeedbackForce::kProximal ? "proximal" : "fused";
+    h["feedback"] = s.opt.feedback == FeedbackForce::kProximal ? "proximal"
+                    : s.opt.feedback == FeedbackForce::kHand   ? "hand"
+                                                               : "fused";
     h["force_threshold"] = s.opt.force_threshold;
     h["safety"] = {{"max_force", s.opt.safety.max_force},
                    {"max_torque", s.opt.safety.max_torque},

@@ -20,4 +20,10 @@ int first_free_node(const Model& m, double insertion) noexcept;
 /// Straight configuration: every node on the sheath axis at `insertion`, at rest.
 void place_in_sheath(const Model& m, State& s, double insertion, double rotation) noexcept;
 
+/// Fills rep.proximal_parts and rep.proximal_motion_parts from the forces the step applied
+/// (the workspace's contact, friction and flow coefficients and the new velocities s.v);
+/// `first_free` as first_free_node. Call after the velocities are updated.
+void calc_proximal_parts(const Model& m, const State& s, const Workspace& w, int first_free,
+                         StepReport& rep) noexcept;
+
 }  // namespace af::detail

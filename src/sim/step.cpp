@@ -360,6 +360,7 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
     }
   }
   rep.f_proximal = reaction.dot(d_access);
+  detail::calc_proximal_parts(m, s, w, k, rep);  // what f_proximal is made of (proximal_parts.cpp)
   rep.f_sum = rep.f_collision + rep.f_friction + rep.f_blood + rep.f_viscous;
   rep.f_fused = calc_fused_force(m.spec.fusion, rep.components());
   s.t += dt;

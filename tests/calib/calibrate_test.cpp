@@ -62,6 +62,57 @@ TEST(Calibrate, RecoversWeightsFromKnownNoiseVariancesWithin2Percent) {
   EXPECT_FALSE(r.test.has_value());
 }
 
+// ours = truth (1 + e) with the same relative noise on both components: friction is a tenth of
+// collision, so eq. 16 on absolute variances gives friction ~99 % of the weight (variance ratio
+// 100), while the relative variances are equal and give 0.5 / 0.5
+AlignedTrace relative_noise_trace(int n, double rel_sd, std::mt19937_64& rng) {
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::vector<StepReport> ref, ours;
+  for (int k = 0; k < n; ++k) {
+    const double t = 24.0 * k / (n - 1);
+    ref.push_back(ref_row(t, truth_c(t), truth_f(t)));
+    StepReport o = ref_row(t, truth_c(t) * (1.0 + rel_sd * unit(rng)),
+                           truth_f(t) * (1.0 + rel_sd * unit(rng)));
+    o.f_blood = o.f_viscous = o.f_proximal = 0.0;
+    ours.push_back(o);
+  }
+  return align_trace(ref, ours, "train.csv", false);
+}
+
+TEST(Calibrate, RelativeVariancesWeighEachComponentAgainstItsOwnSize) {
+  std::mt19937_64 rng(77);
+  const std::vector<AlignedTrace> traces{relative_noise_trace(200000, 0.1, rng)};
+  const CalibResult r = calibrate(traces);
+  // absolute: variance ratio (0.1)^2 -> W_friction = 1 / (1 + 0.01) = 0.990
+  EXPECT_NEAR(r.weights.w[1], 1.0 / 1.01, 0.002);
+  // relative: sigma_i^2 / mean(F_ref^2) = 0.01 for both -> 0.5 / 0.5
+  EXPECT_NEAR(r.variance_relative[0], 0.01, 0.0005);
+  EXPECT_NEAR(r.variance_relative[1], 0.01, 0.0005);
+  EXPECT_NEAR(r.weights_relative.w[0], 0.5, 0.01);
+  EXPECT_NEAR(r.weights_relative.w[1], 0.5, 0.01);
+  // unbiased noise: each component's own gain is 1 / (1 + rel_sd^2) = 0.990
+  EXPECT_NEAR(r.component_gains[0], 1.0 / 1.01, 0.005);
+  EXPECT_NEAR(r.component_gains[1], 1.0 / 1.01, 0.005);
+}
+
+// ours = 0.8 truth_c and 1.25 truth_f: the component gains undo each scale (1.25 and 0.8) and
+// are handed to the hand feedback through weights.component_gains
+TEST(Calibrate, ComponentGainsUndoAScaleOfEachComponent) {
+  std::vector<StepReport> ref, ours;
+  for (int k = 0; k < 2401; ++k) {
+    const double t = 0.01 * k;
+    ref.push_back(ref_row(t, truth_c(t), truth_f(t)));
+    StepReport o = ref_row(t, 0.8 * truth_c(t), 1.25 * truth_f(t));
+    o.f_blood = o.f_viscous = o.f_proximal = 0.0;
+    ours.push_back(o);
+  }
+  const CalibResult r = calibrate({align_trace(ref, ours, "train.csv", false)});
+  EXPECT_NEAR(r.component_gains[0], 1.25, 1e-9);
+  EXPECT_NEAR(r.component_gains[1], 0.8, 1e-9);
+  EXPECT_EQ(r.weights.component_gains[0], r.component_gains[0]);
+  EXPECT_EQ(r.weights.component_gains[1], r.component_gains[1]);
+}
+
 TEST(Calibrate, RecoversWeightsForThreeComponents) {
   // collision, friction and blood with noise sd 1, 2, 4 mN: weights 16:4:1 / 21
   std::mt19937_64 rng(7);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -72,8 +73,12 @@ TEST(Report, BuildsAndItsTableNumbersEqualWeightsJson) {
   const nlohmann::json doc = nlohmann::json::parse(slurp(wpath));
   const auto files = write_report(dir, r, traces, doc);
   ASSERT_TRUE(std::filesystem::exists(dir + "/index.html"));
-  // 4 figures per trace (11a, 11b, 12, 13) plus the page
-  EXPECT_EQ(files.size(), 2u * 4u + 1u);
+  // 4 figures per trace (11a, 11b, 12, 13), the force at the hand where the reference has
+  // f_proximal, plus the page
+  std::size_t n_figures = 0;
+  for (const AlignedTrace& a : traces)
+    n_figures += 4u + (std::isfinite(a.ref_proximal.front()) ? 1u : 0u);
+  EXPECT_EQ(files.size(), n_figures + 1u);
   for (const auto& f : files) EXPECT_GT(std::filesystem::file_size(f), 500u) << f;
   const std::string html = slurp(dir + "/index.html");
   EXPECT_EQ(html.find("<script"), std::string::npos);  // self-contained, no JS

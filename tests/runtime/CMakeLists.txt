@@ -3,3 +3,4 @@ af_test(runtime_safety_test SOURCES safety_test.cpp telemetry_test.cpp DEPS af_r
 af_test(runtime_session_test SOURCES session_test.cpp DEPS af_runtime af_io af_sim TIMEOUT 120)
 af_test(runtime_device_session_test SOURCES device_session_test.cpp DEPS af_runtime af_device
         af_io af_sim TIMEOUT 180)
+af_test(runtime_feedback_test SOURCES feedback_test.cpp DEPS af_runtime af_io af_sim TIMEOUT 120)

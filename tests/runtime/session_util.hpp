@@ -38,6 +38,7 @@ inline af::SessionOptions base_options() {
   o.overrides = overrides();
   o.realtime = false;
   o.safety = wide_limits();
+  o.feedback = af::FeedbackForce::kFused;  // these tests compare the command with f_fused
   return o;
 }
 

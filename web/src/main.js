@@ -203,11 +203,12 @@ function updateDom(s) {
   $('link-state').className = `pill ${linkCls}`;
   $('clock').textContent = clock(s.t);
 
-  // proximal force and its gauge against the safe limit
-  const f = s.f_proximal;
+  // the force commanded to the device (what the hand feels) and its gauge against the safe
+  // limit; the server's warning flag is computed from the same commanded force
+  const f = s.force_command;
   const thr = Number.isFinite(s.force_threshold) && s.force_threshold > 0 ? s.force_threshold : 0.5;
   const full = 2 * thr;
-  $('f-proximal').textContent = fmt(f, 3);
+  $('f-command').textContent = fmt(f, 3);
   const u = Math.min(1, Math.abs(f) / full);
   const fill = $('gauge-fill');
   fill.style.width = `${(100 * u).toFixed(1)}%`;

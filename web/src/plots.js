@@ -1,5 +1,6 @@
 // Live force plots (uPlot): the four component forces, and the resultant ones (sum, fused,
-// proximal) with the safe-limit lines, over the last 10 s.
+// proximal reaction, and the force commanded to the device) with the safe-limit lines, over the
+// last 10 s.
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 
@@ -14,7 +15,8 @@ export const COMPONENTS = [
 export const RESULTANTS = [
   { key: 'f_sum', label: 'sum of components', stroke: '#9aa8b6', dash: [6, 4] },
   { key: 'f_fused', label: 'fused (eq. 12)', stroke: '#2ee6a6' },
-  { key: 'f_proximal', label: 'proximal (hand)', stroke: '#ffffff', width: 2.2 },
+  { key: 'f_proximal', label: 'proximal reaction', stroke: '#c9d3dd', width: 1.4 },
+  { key: 'force_command', label: 'commanded (hand)', stroke: '#ffffff', width: 2.2 },
 ];
 
 const AXIS = { stroke: '#8795a4', grid: { stroke: '#1b2530', width: 1 }, ticks: { stroke: '#26323f', width: 1 }, font: '11px system-ui, sans-serif' };

@@ -32,7 +32,9 @@ struct AlignedTrace {
   std::array<std::vector<double>, kNumComponents> ours;  ///< [N] our components
   std::vector<double> ref_proximal;   ///< [N] reference f_proximal (all NaN when absent)
   std::vector<double> ours_proximal;  ///< [N] our f_proximal
-  std::vector<double> insertion;      ///< [m] the reference's insertion (for the report)
+  /// [N] our StepReport::proximal_motion_parts (what the hand feedback scales), per component
+  std::array<std::vector<double>, kNumComponents> ours_motion;
+  std::vector<double> insertion;  ///< [m] the reference's insertion (for the report)
 };
 
 /// Options for `align_trace`.
@@ -65,10 +67,15 @@ struct ErrorStats {
 /// Errors of the three combinations (and of f_proximal when the reference has it) over a set of
 /// samples.
 struct SetErrors {
-  ErrorStats fused;          ///< sum W_i F_i (eq. 12) with the calibrated weights
+  ErrorStats fused;  ///< sum W_i F_i (eq. 12) with the calibrated weights (eq. 16)
+  /// sum W_i F_i with the weights from the variances of the relative error (docs/calibration.md)
+  ErrorStats fused_relative;
   ErrorStats unfused;        ///< plain sum of our used components (the paper's "without fusion")
   ErrorStats least_squares;  ///< sum g_i F_i with the least-squares gains
   std::optional<ErrorStats> proximal;  ///< our f_proximal vs the reference's, when present
+  /// the force commanded to the hand (calc_hand_force with the component gains) vs the
+  /// reference's f_proximal, when present
+  std::optional<ErrorStats> hand;
 };
 
 /// Per-trace errors, for the report.
@@ -84,6 +91,12 @@ struct CalibResult {
   std::array<double, kNumComponents> variance{};  ///< [N^2] sigma_i^2 (0 when unused)
   FusionWeights weights;                          ///< eq. (16), sigma^2_min eq. (15)
   std::array<double, kNumComponents> gains{};     ///< [-] least squares (0 when unused)
+  /// [-] sigma_i^2 / mean(F_i,ref^2): the variance of the relative error (0 when unused)
+  std::array<double, kNumComponents> variance_relative{};
+  FusionWeights weights_relative;  ///< eq. (16) applied to variance_relative
+  /// [-] each component's own scale against its reference, argmin_g sum (g F_i - F_i,ref)^2
+  /// (1 when unused); weights.component_gains carries them for the hand feedback
+  std::array<double, kNumComponents> component_gains{1.0, 1.0, 1.0, 1.0};
   bool ref_total_is_f_sum = false;  ///< true when every trace's reference total is its f_sum
   SetErrors train;                  ///< over all training samples pooled
   std::optional<SetErrors> test;    ///< over all held-out samples pooled (none without tests)
@@ -103,6 +116,8 @@ CalibResult calibrate(const std::vector<AlignedTrace>& traces);
 /// Signals of one trace under a calibration: the fused, unfused and least-squares force [N].
 struct CombinedSignals {
   std::vector<double> fused, unfused, least_squares;
+  std::vector<double> fused_relative;  ///< with the relative-error weights
+  std::vector<double> hand;            ///< the hand command (calc_hand_force) [N]
 };
 CombinedSignals combine(const AlignedTrace& trace, const CalibResult& result);
 

@@ -20,6 +20,10 @@ struct FusionWeights {
   std::array<bool, kNumComponents> used{true, true, false, false};
   std::optional<double> sigma2_min;  ///< [N^2] eq. (15), when known
   std::string source = "paper";      ///< "paper", "variances", "given", or a file name
+  /// [-] calibrated scale of each component against its own reference (1: none); what the hand
+  /// feels applies it to the component's motion-dependent share of the proximal reaction
+  /// (calc_hand_force, docs/physics.md "What the hand feels")
+  std::array<double, kNumComponents> component_gains{1.0, 1.0, 1.0, 1.0};
 };
 
 /// Weights from variances sigma_i^2 [N^2] of the used components (eq. 16) and sigma^2_min
@@ -43,5 +47,20 @@ double calc_total_variance(const std::array<double, kNumComponents>& w,
 /// in a reference trace). Returns 0 when a used force or weight is not finite (haptic path).
 double calc_fused_force(const FusionWeights& weights,
                         const std::array<double, kNumComponents>& f) noexcept;
+
+/// Largest component gain calc_hand_force applies (a larger calibrated gain is clamped here).
+constexpr double kMaxHandGain = 4.0;
+
+/// The force commanded to the hand (docs/physics.md "What the hand feels") [N], > 0 resists
+/// insertion: the rod's axial reaction at the driven end, with each used component's
+/// motion-dependent share (`motion_parts`, the part of its contribution to f_proximal that
+/// vanishes when the rod is at rest: contact damping, friction, drag of the rod's own velocity)
+/// scaled by its calibrated gain:
+///   F_hand = f_proximal + sum_i (g_i - 1) motion_parts_i,  g_i = clamp(component_gains_i, 0, 4).
+/// At rest it equals f_proximal; a gain of 1 leaves a component as simulated. Unused components
+/// and non-finite parts or gains are left as simulated. A non-finite f_proximal gives 0.
+/// noexcept and allocation-free (haptic path).
+double calc_hand_force(double f_proximal, const std::array<double, kNumComponents>& motion_parts,
+                       const FusionWeights& weights) noexcept;
 
 }  // namespace af

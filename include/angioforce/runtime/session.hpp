@@ -31,6 +31,9 @@ struct LinkStats;
 enum class FeedbackForce : std::uint8_t {
   kFused = 0,     ///< F_z of the fusion (paper eq. 12): what the paper feeds back to the hand
   kProximal = 1,  ///< the reaction the simulated rod transmits at the driven end
+  /// the reaction with each component's motion share scaled by its calibrated gain
+  /// (af::calc_hand_force; docs/physics.md "What the hand feels"): the default
+  kHand = 2,
 };
 
 enum class LogLevel : std::uint8_t { kInfo, kWarning, kError };
@@ -49,8 +52,9 @@ struct SessionOptions {
   double key_speed = 0.020;         ///< [m/s] push/pull speed of the keys
   double key_rotation_speed = 1.0;  ///< [rad/s]
   std::string record_path;          ///< .afrec to write; empty: no recording
-  double force_threshold = 0.5;     ///< [N] |f_proximal| warning and metric threshold
-  FeedbackForce feedback = FeedbackForce::kFused;
+  double force_threshold =
+      0.5;  ///< [N] warning threshold on |force commanded| (and metric on |f_proximal|)
+  FeedbackForce feedback = FeedbackForce::kHand;
   SafetyLimits safety;   ///< clamps are min(these, the device's declared maxima)
   bool realtime = true;  ///< try SCHED_FIFO (warns through `log` when refused)
   /// [s] virtual device: sleep until this long before each deadline, then spin on the clock,
@@ -63,8 +67,8 @@ struct SessionOptions {
   double watchdog = 0.050;  ///< [s] device link watchdog
   /// device input reaches the engine at most this fast, so that a device that comes back at
   /// another position (after a link loss) is caught up smoothly instead of in one step;
-  /// [m/s] and [rad/s]. Above hand speeds (docs/architecture.md: <= 0.1 m/s), so normal motion passes
-  /// unchanged (and bit for bit).
+  /// [m/s] and [rad/s]. Above hand speeds (docs/architecture.md: <= 0.1 m/s), so normal motion
+  /// passes unchanged (and bit for bit).
   double max_input_speed = 0.2;
   double max_input_rotation_speed = 50.0;
   /// called on the haptic thread with true just before its first tick and with false after its

@@ -80,6 +80,14 @@ struct StepReport {
   int contacts = 0;              ///< contact elements (nodes) touching the wall
   double max_deformation = 0.0;  ///< [m] largest wall deformation dX this step
   std::uint32_t events = 0;      ///< StepEvent bits
+  /// [N] what f_proximal is made of (docs/physics.md "What the hand feels"): the axial share
+  /// of each component's force on the rod (collision, friction, blood, viscous; > 0 resists
+  /// insertion), as the implicit step applied it; f_proximal minus their sum is the rest
+  /// (inertia, mass damping, gravity, applied forces)
+  std::array<double, kNumComponents> proximal_parts{};
+  /// [N] of proximal_parts, the share that vanishes at rest: contact damping, friction, the drag
+  /// of the rod's own velocity
+  std::array<double, kNumComponents> proximal_motion_parts{};
   std::array<double, kNumComponents> components() const noexcept {
     return {f_collision, f_friction, f_blood, f_viscous};
   }
