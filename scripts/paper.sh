@@ -6,9 +6,10 @@
 #
 #   scripts/paper.sh [--set key.path=value ...]   (passed to both reference and calibrate)
 #
-# Environment: BIN (default build/bin/angioforce), OUT (default out/paper), REF_ARGS (extra
-# options for `reference` only, e.g. REF_ARGS="--segments 40").
-# Writes $OUT/ref-*.csv, $OUT/weights.json and $OUT/report/index.html.
+# Environment: BIN (default build/bin/angioforce), OUT (default out/paper), SEGMENTS (capsules
+# of the MuJoCo chain, default 60: the converged setting, docs/reference-engine.md
+# "Convergence"), JOBS (reference runs at once, default 3), REF_ARGS (extra options for
+# `reference` only). Writes $OUT/ref-*.csv, $OUT/weights.json and $OUT/report/index.html.
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -30,12 +31,21 @@ if ! "$BIN" reference --help >/dev/null 2>&1; then
 fi
 mkdir -p "$OUT"
 
-# reference traces from the independent engine (MuJoCo), one per trajectory
+# reference traces from the independent engine (MuJoCo), one per trajectory; each run is
+# single-threaded, so they run side by side (JOBS at once)
+SEGMENTS=${SEGMENTS:-60}
+JOBS=${JOBS:-3}
+start=$SECONDS
+pids=()
 for name in "$TRAIN" "${TESTS[@]}"; do
-  echo "== reference: $SCENARIO, $TRAJ/$name.csv"
-  "$BIN" reference --scenario "$SCENARIO" --trajectory "$TRAJ/$name.csv" \
-    --out "$OUT/ref-$name.csv" ${REF_ARGS:-} "$@"
+  while [[ $(jobs -rp | wc -l) -ge $JOBS ]]; do sleep 1; done
+  echo "== reference: $SCENARIO, $TRAJ/$name.csv, $SEGMENTS segments"
+  "$BIN" reference --scenario "$SCENARIO" --trajectory "$TRAJ/$name.csv" --segments "$SEGMENTS" \
+    --out "$OUT/ref-$name.csv" ${REF_ARGS:-} "$@" &
+  pids+=($!)
 done
+for p in "${pids[@]}"; do wait "$p"; done
+echo "== references done in $((SECONDS - start)) s wall"
 
 # calibrate on the constant-speed push, validate on the other two
 test_list=""
