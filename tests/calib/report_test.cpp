@@ -129,6 +129,9 @@ TEST(WeightsJson, RoundTripsThroughTheReader) {
   EXPECT_EQ(w.w, r.weights.w);
   EXPECT_EQ(w.used, r.weights.used);
   EXPECT_EQ(*w.sigma2_min, *r.weights.sigma2_min);
+  // the component gains reach the hand feedback; unused components keep 1
+  for (int i = 0; i < kNumComponents; ++i)
+    EXPECT_EQ(w.component_gains[i], r.used[i] ? r.component_gains[i] : 1.0) << i;
   EXPECT_EQ(w.source, path);
 }
 
