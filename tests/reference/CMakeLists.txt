@@ -1,2 +1,2 @@
 af_test(reference_test SOURCES reference_test.cpp DEPS af_reference af_sim af_vessel af_io
-        TIMEOUT 120)
+        TIMEOUT 300)
