@@ -7,3 +7,4 @@ af_test(runtime_device_session_test SOURCES device_session_test.cpp DEPS af_runt
 af_test(runtime_run_cli_test SOURCES run_cli_test.cpp DEPS af_device af_io TIMEOUT 120)
 target_compile_definitions(runtime_run_cli_test PRIVATE AF_CLI_PATH="$<TARGET_FILE:angioforce>")
 add_dependencies(runtime_run_cli_test angioforce)
+af_test(runtime_feedback_test SOURCES feedback_test.cpp DEPS af_runtime af_io af_sim TIMEOUT 120)

@@ -32,6 +32,9 @@ class Transport;
 enum class FeedbackForce : std::uint8_t {
   kFused = 0,     ///< F_z of the fusion (paper eq. 12): what the paper feeds back to the hand
   kProximal = 1,  ///< the reaction the simulated rod transmits at the driven end
+  /// the reaction with each component's motion share scaled by its calibrated gain
+  /// (af::calc_hand_force; docs/physics.md "What the hand feels"): the default
+  kHand = 2,
 };
 
 enum class LogLevel : std::uint8_t { kInfo, kWarning, kError };
@@ -53,8 +56,9 @@ struct SessionOptions {
   double key_speed = 0.020;         ///< [m/s] push/pull speed of the keys
   double key_rotation_speed = 1.0;  ///< [rad/s]
   std::string record_path;          ///< .afrec to write; empty: no recording
-  double force_threshold = 0.5;     ///< [N] |f_proximal| warning and metric threshold
-  FeedbackForce feedback = FeedbackForce::kFused;
+  /// [N] warning threshold on |force commanded| (and metric threshold on |f_proximal|)
+  double force_threshold = 0.5;
+  FeedbackForce feedback = FeedbackForce::kHand;
   /// clamps are min(these, the device's declared maxima); validated (validate_safety_limits)
   SafetyLimits safety;
   bool realtime = true;  ///< try SCHED_FIFO (warns through `log` when refused)
