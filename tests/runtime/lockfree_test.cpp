@@ -20,6 +20,8 @@ TEST(SpscRing, DeliversEveryItemInOrderAcrossThreads) {
   while (expect < kN) {
     if (ring.pop(v)) {
       ASSERT_EQ(v, expect++);
+    } else {
+      std::this_thread::yield();  // an empty ring: let the producer run on a loaded machine
     }
   }
   producer.join();
