@@ -1,5 +1,7 @@
 # Modules in dependency order (docs/architecture.md §1): math <- vessel, instrument <- forces, fusion <- sim
-# <- io, mesh <- reference, calib, device, runtime <- web.
+# <- io, mesh <- reference, calib, device, runtime <- web. output (how files are written) sits below
+# every module that writes one.
+add_subdirectory(output)
 add_subdirectory(vessel)
 add_subdirectory(instrument)
 add_subdirectory(forces)

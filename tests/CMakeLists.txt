@@ -1,4 +1,4 @@
-foreach(module vessel instrument forces fusion sim mesh io reference calib device runtime web apps)
+foreach(module output vessel instrument forces fusion sim mesh io reference calib device runtime web apps)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

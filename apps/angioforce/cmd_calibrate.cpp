@@ -2,7 +2,7 @@
 // gains, errors on training and held-out traces, weights.json and the HTML report.
 // docs/calibration.md describes the method and the formats.
 #include <cstdio>
-#include <filesystem>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,7 +31,10 @@ void print_stats(const char* set, const char* what, const calib::ErrorStats& e) 
 }
 
 void run_calibrate(const CalibrateOptions& o) {
-  // calibrate everything first: nothing is written unless the whole run succeeded
+  // every output path is checked before the run, and nothing is written unless the whole run
+  // succeeded; weights.json and the report are then written as one (docs/output-files.md)
+  (void)plan_output(o.out, true);
+  if (!o.report.empty()) check_output_dir(o.report);
   calib::CalibConfig cfg;
   cfg.scenario = o.scenario;
   cfg.overrides = o.overrides;
@@ -41,15 +44,17 @@ void run_calibrate(const CalibrateOptions& o) {
   const calib::CalibRun run = calib::run_calibration(cfg);
   const nlohmann::json doc = calib::weights_to_json(run.result, run.provenance);
 
-  // weights.json (its folder created if missing), then the report from the same document
-  const std::filesystem::path out_dir = std::filesystem::path(o.out).parent_path();
-  if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
-  calib::write_file_atomic(o.out, doc.dump(2) + "\n");
-  std::fprintf(stderr, "angioforce: wrote %s\n", o.out.c_str());
+  // weights.json (its folder created if missing) and the report from the same document
+  std::vector<OutputText> files{{o.out, doc.dump(2) + "\n"}};
   if (!o.report.empty()) {
-    calib::write_report(o.report, run.result, run.traces, doc);
-    std::fprintf(stderr, "angioforce: wrote %s/index.html\n", o.report.c_str());
+    std::vector<OutputText> report = calib::render_report(o.report, run.result, run.traces, doc);
+    files.insert(files.end(), std::make_move_iterator(report.begin()),
+                 std::make_move_iterator(report.end()));
   }
+  write_files_atomic(files, true);
+  std::fprintf(stderr, "angioforce: wrote %s\n", o.out.c_str());
+  if (!o.report.empty())
+    std::fprintf(stderr, "angioforce: wrote %s/index.html\n", o.report.c_str());
 
   // summary
   const calib::CalibResult& r = run.result;

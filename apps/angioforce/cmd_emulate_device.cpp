@@ -6,6 +6,7 @@
 
 #include "angioforce/device/emulator.hpp"
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "commands.hpp"
 
 namespace af::cli {
@@ -28,6 +29,7 @@ struct EmuArgs {
 };
 
 void emulate(const EmuArgs& a) {
+  if (!a.log.empty()) (void)plan_output(a.log);  // before the session, not after it
   EmulatorOptions o;
   o.rate = a.rate;
   o.tail = a.tail;

@@ -11,6 +11,7 @@
 
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/io/trace.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "angioforce/reference/reference.hpp"
 #include "commands.hpp"
 
@@ -29,6 +30,7 @@ struct ReferenceCliOptions {
 };
 
 void run_reference_cmd(const ReferenceCliOptions& o) {
+  (void)plan_output(o.out);  // fail before the run when the trace cannot be written there
   const Scenario sc = load_scenario(o.scenario, o.overrides);
   // the trajectory: a CSV, a constant-speed push, or the scenario's own
   Trajectory traj;

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "angioforce/io/trace.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "angioforce/runtime/recording.hpp"
 #include "commands.hpp"
 
@@ -19,6 +20,7 @@ void register_replay(CLI::App& app) {
   cmd->add_option("recording", a->in, "session.afrec from `angioforce run --record`")->required();
   cmd->add_option("--out", a->out, "write the recomputed trace CSV here");
   cmd->callback([a] {
+    if (!a->out.empty()) (void)plan_output(a->out);  // before the replay, not after it
     const ReplayResult r = replay_recording(a->in);
     if (r.truncated)
       spdlog::warn("{} (the session was cut short; replayed up to the last complete tick)",

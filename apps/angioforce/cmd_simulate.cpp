@@ -15,6 +15,7 @@
 
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/io/trace.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "angioforce/sim/simulate.hpp"
 #include "commands.hpp"
 
@@ -180,12 +181,8 @@ void print_summary(const Scenario& sc, const Model& m, const std::vector<StepRep
 }
 
 void run_simulate(const SimulateArgs& a) {
-  // fail before the run when the trace cannot be written where asked
-  const std::filesystem::path out_dir =
-      std::filesystem::absolute(std::filesystem::path(a.out)).parent_path();
-  if (!std::filesystem::is_directory(out_dir)) {
-    throw InputError(a.out + ": cannot write: directory " + out_dir.string() + " does not exist");
-  }
+  // fail before the run when the trace cannot be written where asked (docs/output-files.md)
+  (void)plan_output(a.out);
 
   const Scenario sc = load_scenario(a.scenario, overrides_of(a));
   if (!sc.trajectory) {

@@ -175,12 +175,9 @@ code{background:#f2f2f2;padding:0 3px}
 
 }  // namespace
 
-std::vector<std::string> write_report(const std::string& dir, const CalibResult& r,
+std::vector<OutputText> render_report(const std::string& dir, const CalibResult& r,
                                       const std::vector<AlignedTrace>& traces, const json& doc) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw InputError(dir + ": cannot create the report directory: " + ec.message());
-  std::vector<std::string> written;
+  std::vector<OutputText> files;
 
   // figures, as files and inline
   std::vector<std::pair<const AlignedTrace*, std::vector<Figure>>> figs;
@@ -190,8 +187,7 @@ std::vector<std::string> write_report(const std::string& dir, const CalibResult&
   for (const auto& [a, list] : figs)
     for (const Figure& f : list) {
       const std::string path = (std::filesystem::path(dir) / f.file).string();
-      write_file_atomic(path, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + f.svg);
-      written.push_back(path);
+      files.push_back({path, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + f.svg});
     }
 
   // the page
@@ -296,8 +292,17 @@ std::vector<std::string> write_report(const std::string& dir, const CalibResult&
        "<code>weights.json</code>.</p>\n</body></html>\n";
 
   const std::string index = (std::filesystem::path(dir) / "index.html").string();
-  write_file_atomic(index, h);
-  written.push_back(index);
+  files.push_back({index, std::move(h)});
+  return files;
+}
+
+std::vector<std::string> write_report(const std::string& dir, const CalibResult& r,
+                                      const std::vector<AlignedTrace>& traces, const json& doc) {
+  check_output_dir(dir);
+  const std::vector<OutputText> files = render_report(dir, r, traces, doc);
+  write_files_atomic(files, true);
+  std::vector<std::string> written;
+  for (const OutputText& f : files) written.push_back(f.path);
   return written;
 }
 

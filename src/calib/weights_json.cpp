@@ -1,12 +1,6 @@
 // weights.json writer and reader (schema in docs/calibration.md).
 #include "angioforce/calib/weights_json.hpp"
 
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <filesystem>
-#include <fstream>
-
 #include "angioforce/io/scenario.hpp"
 
 namespace af::calib {
@@ -85,27 +79,6 @@ json weights_to_json(const CalibResult& r, const Provenance& p) {
                            {"n_nodes", p.n_nodes},
                            {"dt_s", p.dt}};
   return doc;
-}
-
-void write_file_atomic(const std::string& path, const std::string& text) {
-  // write path.tmp, then rename over path: never a half-written file
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path + ": cannot write: " + std::strerror(errno));
-    out << text;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw InputError(path + ": cannot write: " + std::strerror(errno));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw InputError(path + ": cannot write: " + ec.message());
-  }
 }
 
 }  // namespace af::calib

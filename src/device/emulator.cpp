@@ -11,6 +11,9 @@
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
+#include <string_view>
+
+#include "angioforce/output/output_file.hpp"
 
 namespace af {
 namespace {
@@ -315,19 +318,16 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
 }
 
 void write_force_log_csv(const std::string& path, const std::vector<ForceLogEntry>& log) {
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write force log '" + path + "'");
-  std::fprintf(f, "t,answered_sequence,sample_index,force,torque,flags,latency\n");
-  for (const auto& e : log)
-    std::fprintf(f, "%.9f,%u,%lld,%.17g,%.17g,%u,%.9f\n", e.t, e.answered_sequence,
-                 static_cast<long long>(e.sample_index), e.force, e.torque, e.flags, e.latency);
-  const bool ok = std::fflush(f) == 0 && std::ferror(f) == 0;
-  std::fclose(f);
-  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot write force log '" + path + "'");
+  OutputFile f(path);  // atomic, never over a device or FIFO (docs/output-files.md)
+  f.write("t,answered_sequence,sample_index,force,torque,flags,latency\n");
+  char line[256];
+  for (const auto& e : log) {
+    const int n = std::snprintf(line, sizeof line, "%.9f,%u,%lld,%.17g,%.17g,%u,%.9f\n", e.t,
+                                e.answered_sequence, static_cast<long long>(e.sample_index),
+                                e.force, e.torque, e.flags, e.latency);
+    f.write(std::string_view(line, static_cast<std::size_t>(std::clamp(n, 0, 255))));
   }
+  f.commit();
 }
 
 }  // namespace af

@@ -18,6 +18,7 @@
 #include "angioforce/mesh/mesh_vessel.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
 #include "builtin.hpp"
+#include "ranges.hpp"
 #include "text_io.hpp"
 
 namespace af {
@@ -493,7 +494,7 @@ InstrumentParams read_instrument(Obj& root) {
   p.young_modulus = in.number("young_modulus_pa", p.young_modulus, positive());
   p.poisson_ratio = in.number("poisson_ratio", p.poisson_ratio, range(-1.0, 0.5, true, true));
   p.density = in.number("density_kg_m3", p.density, positive());
-  p.length = in.number("length_m", p.length, positive());
+  p.length = in.number("length_m", p.length, range(0.0, io_detail::kMaxInstrumentLength, true));
   p.n_nodes = in.integer("n_nodes", p.n_nodes, 3, 100000);
   in.finish();
   try {
@@ -515,7 +516,7 @@ ForceParams read_forces(Obj& root) {
     p.collision.damping_ratio =
         c.number("damping_ratio", p.collision.damping_ratio, non_negative());
     p.collision.stiff_wall_stiffness =
-        c.number("stiff_wall_stiffness_n_per_m2", p.collision.stiff_wall_stiffness, non_negative());
+        c.number("stiff_wall_stiffness_n_per_m2", p.collision.stiff_wall_stiffness, positive());
     c.finish();
   }
   {
@@ -591,6 +592,32 @@ FusionWeights read_fusion(Obj& root) {
   return w;
 }
 
+// one [t_s, insertion_m, rotation_rad] sample within the ranges of src/io/ranges.hpp
+void check_sample(const Obj& tr, const std::string& key, const Vec3& p) {
+  static constexpr const char* kWhat[3] = {"t", "insertion", "rotation"};
+  static constexpr const char* kUnit[3] = {"s", "m", "rad"};
+  const Rule rules[3] = {range(0.0, io_detail::kMaxDuration),
+                         range(-io_detail::kMaxInsertion, io_detail::kMaxInsertion),
+                         range(-io_detail::kMaxRotation, io_detail::kMaxRotation)};
+  for (int i = 0; i < 3; ++i) {
+    if (!rules[i].holds(p[i])) {
+      fail(tr.ctx(), tr.key_path(key) + ": " + kWhat[i] + " = " + io_detail::format_double(p[i]) +
+                         " " + kUnit[i] + " " + rules[i].text());
+    }
+  }
+}
+
+// the instrument cannot be pushed in further than its length, nor pulled back further
+void check_insertion_fits(const Ctx& ctx, const Trajectory& traj, double length) {
+  for (std::size_t i = 0; i < traj.t.size(); ++i) {
+    if (std::abs(traj.insertion[i]) <= length) continue;
+    fail(ctx, "trajectory: insertion = " + io_detail::format_double(traj.insertion[i]) +
+                  " m at t = " + io_detail::format_double(traj.t[i]) +
+                  " s must be within +-instrument.length_m = " + io_detail::format_double(length) +
+                  " m");
+  }
+}
+
 std::optional<Trajectory> read_trajectory(Obj& root) {
   if (!root.has("trajectory")) {
     root.find("trajectory");
@@ -606,11 +633,13 @@ std::optional<Trajectory> read_trajectory(Obj& root) {
   }
   Trajectory traj;
   if (constant) {
-    const auto speed = tr.opt_number("speed_m_s", any_value());
-    const auto duration = tr.opt_number("duration_s", positive());
+    const auto speed =
+        tr.opt_number("speed_m_s", range(-io_detail::kMaxSpeed, io_detail::kMaxSpeed));
+    const auto duration = tr.opt_number("duration_s", range(0.0, io_detail::kMaxDuration, true));
     if (!speed) fail(tr.ctx(), "trajectory.speed_m_s is required with duration_s");
     if (!duration) fail(tr.ctx(), "trajectory.duration_s is required with speed_m_s");
-    const double start = tr.number("start_insertion_m", 0.0, any_value());
+    const double start = tr.number("start_insertion_m", 0.0,
+                                   range(-io_detail::kMaxInsertion, io_detail::kMaxInsertion));
     traj = make_constant_speed(*speed, *duration, start);
   } else if (tr.has("file")) {
     const fs::path path = resolve(tr.ctx(), *tr.opt_string("file"));
@@ -625,6 +654,7 @@ std::optional<Trajectory> read_trajectory(Obj& root) {
     for (std::size_t i = 0; i < pts->size(); ++i) {
       const std::string key = "points[" + std::to_string(i) + "]";
       const Vec3 p = tr.vec3(key, (*pts)[i]);
+      check_sample(tr, key, p);
       if (traj.t.empty() && p[0] < 0.0) {
         fail(tr.ctx(),
              tr.key_path(key) + ": t = " + io_detail::format_double(p[0]) + " s must be >= 0");
@@ -785,7 +815,7 @@ Scenario load_scenario(const std::string& name_or_path, const std::vector<std::s
   spec.fusion = read_fusion(root);
   {
     Obj s = root.object("sim");
-    spec.dt = s.number("dt_s", spec.dt, range(0.0, 0.1, true, false));
+    spec.dt = s.number("dt_s", spec.dt, range(io_detail::kMinDt, io_detail::kMaxDt));
     spec.gravity = s.number("gravity_m_s2", spec.gravity, any_value());
     spec.mass_damping = s.number("mass_damping_per_s", spec.mass_damping, non_negative());
     spec.stiffness_damping =
@@ -795,6 +825,7 @@ Scenario load_scenario(const std::string& name_or_path, const std::vector<std::s
   }
   sc.trajectory = read_trajectory(root);
   root.finish();
+  if (sc.trajectory) check_insertion_fits(ctx, *sc.trajectory, spec.instrument.length);
 
   // the engine's own checks, with the scenario's name in front
   try {

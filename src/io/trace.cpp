@@ -2,15 +2,12 @@
 #include "angioforce/io/trace.hpp"
 
 #include <array>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <string_view>
 
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "text_io.hpp"
 
 namespace af {
@@ -40,15 +37,6 @@ void append_double(std::string& line, double v) {
   line.append(buf, ec == std::errc() ? ptr : buf);
 }
 
-// Removes the temporary file unless the write completed.
-struct TempGuard {
-  std::string path;
-  bool keep = false;
-  ~TempGuard() {
-    if (!keep) std::remove(path.c_str());
-  }
-};
-
 }  // namespace
 
 const char* trace_header() noexcept {
@@ -57,21 +45,15 @@ const char* trace_header() noexcept {
 }
 
 void write_trace_csv(const std::string& path, const std::vector<StepReport>& reports) {
-  // write everything to path.tmp beside the target, then rename over it: a reader (or a failed
-  // run) never sees a half-written trace
-  const std::string tmp = path + ".tmp";
-  TempGuard guard{tmp};
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) {
-    throw InputError(path + ": cannot write: " + std::strerror(errno));
-  }
+  // one OutputFile: a reader (or a failed run) never sees a half-written trace, and a symlink,
+  // device or FIFO given as the path is never replaced (docs/output-files.md)
+  OutputFile f(path);
   std::string line;
   line.reserve(512);
   line = trace_header();
   line += '\n';
-  bool ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
+  f.write(line);
   for (const StepReport& r0 : reports) {
-    if (!ok) break;
     StepReport r = r0;
     line.clear();
     for (double* v : double_fields(r)) {
@@ -80,20 +62,9 @@ void write_trace_csv(const std::string& path, const std::vector<StepReport>& rep
     }
     line += std::to_string(r.contacts);
     line += '\n';
-    ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
+    f.write(line);
   }
-  const int write_errno = ok ? 0 : errno;
-  if (std::fclose(f) != 0 && ok) {
-    ok = false;
-  }
-  if (!ok) {
-    throw InputError(path +
-                     ": cannot write: " + std::strerror(write_errno != 0 ? write_errno : errno));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError(path + ": cannot write: " + ec.message());
-  guard.keep = true;
+  f.commit();
 }
 
 std::vector<TraceRow> read_trace_csv(const std::string& path) {

@@ -3,6 +3,7 @@
 #include <string_view>
 
 #include "angioforce/io/scenario.hpp"
+#include "ranges.hpp"
 #include "text_io.hpp"
 
 namespace af {
@@ -64,6 +65,16 @@ Trajectory load_trajectory_csv(const std::string& path) {
     if (!traj.t.empty() && !(v[0] > traj.t.back())) {
       throw InputError(where + ": t = " + format_double(v[0]) + " s is not after the previous " +
                        format_double(traj.t.back()) + " s");
+    }
+    // magnitudes no procedure reaches (src/io/ranges.hpp)
+    static constexpr double kMax[3] = {io_detail::kMaxDuration, io_detail::kMaxInsertion,
+                                       io_detail::kMaxRotation};
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(v[i]) > kMax[i]) {
+        throw InputError(where + ": " + kNames[i] + " = " + format_double(v[i]) + " " + kUnits[i] +
+                         " must be in [" + format_double(i == 0 ? 0.0 : -kMax[i]) + ", " +
+                         format_double(kMax[i]) + "]");
+      }
     }
     traj.t.push_back(v[0]);
     traj.insertion.push_back(v[1]);

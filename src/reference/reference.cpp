@@ -11,6 +11,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "angioforce/sim/simulate.hpp"
 #include "mjcf.hpp"
 
 namespace af {
@@ -255,7 +256,8 @@ std::vector<StepReport> run_reference(const Model& m, const Trajectory& traj,
     for (long i = 0; i < n_settle; ++i) sim.step(first);
   }
 
-  const long n_steps = std::lround((traj.duration() - t_first) / dt);
+  // the same cap on steps (and kept reports) as simulate, checked before allocating
+  const long n_steps = static_cast<long>(simulate_step_count(traj.duration() - t_first, dt));
   std::vector<StepReport> out;
   out.reserve(static_cast<std::size_t>(n_steps / opt.record_every + 1));
   const long progress_every = std::max(1L, n_steps / 100);

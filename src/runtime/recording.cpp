@@ -8,10 +8,12 @@
 #include <bit>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <stdexcept>
 
+#include "angioforce/output/output_file.hpp"
 #include "angioforce/runtime/safety.hpp"
 #include "scene.hpp"
 
@@ -116,9 +118,7 @@ bool decode_tick(const unsigned char* p, std::size_t n, TickRecord& r) noexcept 
 }
 
 RecordWriter::RecordWriter(const std::string& path) : path_(path) {
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0)
-    throw std::runtime_error("cannot create recording '" + path + "': " + std::strerror(errno));
+  fd_ = open_output_stream(path);  // never replaces a link, device or FIFO (docs/output-files.md)
   pending_.reserve(1 << 16);
   pending_.insert(pending_.end(), std::begin(kMagic), std::end(kMagic));
   flush();
@@ -166,7 +166,30 @@ void RecordWriter::flush() {
   pending_.clear();
 }
 
+namespace {
+
+// a record whose end lies past the end of the file: the cut-off last record of a killed session
+// (its type known and its length one that type has), or damage (anything else)
+bool plausible_cut(std::uint8_t type, std::uint32_t len) noexcept {
+  switch (static_cast<RecordType>(type)) {
+    case RecordType::kTick:
+      return len == tick_payload_size();
+    case RecordType::kEnd:
+      return len == 0;
+    case RecordType::kHeader:
+    case RecordType::kScene:
+    case RecordType::kMetrics:
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 Recording read_recording(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw std::runtime_error(path + ": not a regular file");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw std::runtime_error("cannot open recording '" + path + "'");
   const std::vector<unsigned char> data((std::istreambuf_iterator<char>(f)),
@@ -175,28 +198,42 @@ Recording read_recording(const std::string& path) {
     throw std::runtime_error(path + ": not an angioforce recording (bad magic)");
   Recording rec;
   std::size_t pos = 8;
-  auto stop = [&](const std::string& why) {
+  std::size_t index = 0;  // of the record at `pos`; the header is record 0
+  // a cut-off end (kill -9) is normal and ends the readable part; anything else is damage
+  auto stop = [&](const std::string& why, bool damage) {
     rec.truncated = true;
-    rec.problem = path + ": " + why + " at byte " + std::to_string(pos);
+    rec.damaged = damage;
+    rec.problem =
+        path + ": record " + std::to_string(index) + " at byte " + std::to_string(pos) + ": " + why;
   };
-  while (pos < data.size()) {
-    // frame: length, type, payload, crc; anything short or damaged ends the readable part
+  for (; pos < data.size(); ++index) {
+    // frame: length, type, payload, crc
     if (data.size() - pos < 9) {
-      stop("incomplete record");
+      stop("incomplete record", false);
       break;
     }
     std::uint32_t len;
     std::memcpy(&len, data.data() + pos, 4);
-    if (len > (64u << 20) || data.size() - pos < 9 + static_cast<std::size_t>(len)) {
-      stop("incomplete record");
+    const std::uint8_t type = data[pos + 4];
+    if (len > (64u << 20)) {
+      stop("damaged record (length " + std::to_string(len) + " bytes)", true);
       break;
     }
-    const std::uint8_t type = data[pos + 4];
+    if (data.size() - pos < 9 + static_cast<std::size_t>(len)) {
+      if (plausible_cut(type, len)) {
+        stop("incomplete record", false);
+      } else {
+        stop("damaged record (type " + std::to_string(type) + ", length " + std::to_string(len) +
+                 " bytes, past the end of the file)",
+             true);
+      }
+      break;
+    }
     const unsigned char* payload = data.data() + pos + 5;
     std::uint32_t crc;
     std::memcpy(&crc, payload + len, 4);
     if (crc != crc_of(type, payload, len)) {
-      stop("damaged record (CRC mismatch)");
+      stop("damaged record (CRC mismatch)", true);
       break;
     }
     switch (static_cast<RecordType>(type)) {
@@ -207,12 +244,13 @@ Recording read_recording(const std::string& path) {
         Recording::Scene s;
         s.json.assign(payload, payload + len);
         const auto j = nlohmann::json::parse(s.json, nullptr, false);
-        if (j.is_discarded() || !j.contains("generation")) {
-          stop("scene record is not valid JSON");
-          pos = data.size();
-          continue;
+        if (j.is_discarded() || !j.is_object() || !j.contains("generation") ||
+            !j["generation"].is_number_unsigned()) {
+          stop("scene record is not JSON with a generation number", true);
+          break;
         }
         s.generation = j["generation"].get<std::uint64_t>();
+        s.record = index;
         s.first_tick_index = rec.ticks.size();
         rec.scenes.push_back(std::move(s));
         break;
@@ -220,9 +258,8 @@ Recording read_recording(const std::string& path) {
       case RecordType::kTick: {
         TickRecord t;
         if (!decode_tick(payload, len, t)) {
-          stop("tick record of wrong size");
-          pos = data.size();
-          continue;
+          stop("tick record of wrong size (" + std::to_string(len) + " bytes)", true);
+          break;
         }
         rec.ticks.push_back(t);
         break;
@@ -236,6 +273,7 @@ Recording read_recording(const std::string& path) {
       default:
         break;  // a newer record type: skip it
     }
+    if (rec.damaged) break;  // set inside the switch
     pos += 9 + len;
     rec.valid_bytes = pos;
   }

@@ -32,35 +32,77 @@ bool same_report(const StepReport& a, const StepReport& b, double& max_diff) noe
   return same;
 }
 
+// nlohmann's message without its "[json.exception.type_error.302] " prefix
+std::string json_reason(const nlohmann::json::exception& e) {
+  const std::string w = e.what();
+  const std::size_t close = w.find("] ");
+  return close == std::string::npos ? w : w.substr(close + 2);
+}
+
+// one value of the header record, of the type asked for, or a one-line error naming it
+class HeaderReader {
+ public:
+  HeaderReader(const std::string& path, const nlohmann::json& j) : path_(path), j_(j) {}
+  double number(const nlohmann::json& obj, const char* key, const std::string& where,
+                double def) const {
+    if (!obj.contains(key)) return def;
+    const nlohmann::json& v = obj[key];
+    if (!v.is_number()) bad(where + key, v, "a number");
+    return v.get<double>();
+  }
+  std::string string(const char* key, const std::string& def) const {
+    if (!j_.contains(key)) return def;
+    const nlohmann::json& v = j_[key];
+    if (!v.is_string()) bad(key, v, "a string");
+    return v.get<std::string>();
+  }
+  [[noreturn]] void bad(const std::string& key, const nlohmann::json& v, const char* what) const {
+    std::string shown = v.dump();
+    if (shown.size() > 40) shown = shown.substr(0, 40) + "...";
+    throw std::runtime_error(path_ + ": record 0 (header): " + key + " = " + shown + " must be " +
+                             what);
+  }
+
+ private:
+  const std::string& path_;
+  const nlohmann::json& j_;
+};
+
 }  // namespace
 
 ReplayResult replay_recording(const std::string& path) {
   const Recording rec = read_recording(path);
+  // a cut-off end is what a killed session leaves; damage inside is never "reproduced"
+  if (rec.damaged) throw std::runtime_error(rec.problem);
   ReplayResult out;
   out.truncated = rec.truncated;
   out.complete = rec.complete;
   out.problem = rec.problem;
   out.metrics_json = rec.metrics_json;
   const auto header = nlohmann::json::parse(rec.header_json, nullptr, false);
-  if (header.is_discarded()) throw std::runtime_error(path + ": header is not valid JSON");
-  const std::string device = header.value("device", std::string("virtual"));
+  if (header.is_discarded() || !header.is_object())
+    throw std::runtime_error(path + ": record 0 (header): not a JSON object");
+  const HeaderReader hr(path, header);
+  const std::string device = hr.string("device", "virtual");
 
   // safety filter as configured in the session
   SafetyLimits limits;
   if (header.contains("safety")) {
     const auto& s = header["safety"];
-    limits.max_force = s.value("max_force", limits.max_force);
-    limits.max_torque = s.value("max_torque", limits.max_torque);
-    limits.force_slew = s.value("force_slew", limits.force_slew);
-    limits.torque_slew = s.value("torque_slew", limits.torque_slew);
-    limits.ramp_down_time = s.value("ramp_down_time", limits.ramp_down_time);
+    if (!s.is_object()) hr.bad("safety", s, "an object");
+    limits.max_force = hr.number(s, "max_force", "safety.", limits.max_force);
+    limits.max_torque = hr.number(s, "max_torque", "safety.", limits.max_torque);
+    limits.force_slew = hr.number(s, "force_slew", "safety.", limits.force_slew);
+    limits.torque_slew = hr.number(s, "torque_slew", "safety.", limits.torque_slew);
+    limits.ramp_down_time = hr.number(s, "ramp_down_time", "safety.", limits.ramp_down_time);
   }
-  const double rate = header.value("rate", 1000.0);
+  const double rate = hr.number(header, "rate", "", 1000.0);
+  if (!(rate > 0.0) || !std::isfinite(rate)) hr.bad("rate", header["rate"], "a positive number");
   SafetyFilter safety(limits);
-  const bool proximal = header.value("feedback", std::string("fused")) == "proximal";
+  const bool proximal = hr.string("feedback", "fused") == "proximal";
 
-  std::map<std::uint64_t, std::string> scene_json;
-  for (const auto& s : rec.scenes) scene_json[s.generation] = s.json;
+  std::map<std::uint64_t, const Recording::Scene*> scene_json;
+  for (const auto& s : rec.scenes) scene_json[s.generation] = &s;
 
   std::unique_ptr<detail::Scene> scene;
   std::uint64_t generation = ~0ull;
@@ -74,8 +116,16 @@ ReplayResult replay_recording(const std::string& path) {
         throw std::runtime_error(path + ": tick " + std::to_string(t.tick) +
                                  " refers to scene generation " + std::to_string(t.generation) +
                                  " that has no scene record");
-      const auto spec = detail::scene_spec_from_json(nlohmann::json::parse(it->second));
-      scene = detail::build_scene(spec, device);
+      const std::string where = path + ": record " + std::to_string(it->second->record) +
+                                " (scene of generation " + std::to_string(t.generation) + "): ";
+      try {
+        const auto spec = detail::scene_spec_from_json(nlohmann::json::parse(it->second->json));
+        scene = detail::build_scene(spec, device);
+      } catch (const nlohmann::json::exception& e) {
+        throw std::runtime_error(where + json_reason(e));
+      } catch (const std::exception& e) {
+        throw std::runtime_error(where + e.what());
+      }
       generation = t.generation;
     }
     if (t.flags & kTickStepped) {

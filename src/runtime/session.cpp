@@ -18,6 +18,7 @@
 
 #include "angioforce/device/link.hpp"
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "angioforce/runtime/lockfree.hpp"
 #include "angioforce/runtime/recording.hpp"
 #include "angioforce/runtime/telemetry.hpp"
@@ -669,14 +670,7 @@ void HapticSession::wait() {
     s.writer->add(RecordType::kMetrics, ms.data(), ms.size());
     s.writer->add(RecordType::kEnd, nullptr, 0);
     s.writer->flush();
-    const std::string side = s.opt.record_path + ".metrics.json";
-    const std::string tmp = side + ".tmp";
-    {
-      std::ofstream f(tmp);
-      f << m.dump(2) << "\n";
-      if (!f) throw std::runtime_error("cannot write '" + side + "'");
-    }
-    std::rename(tmp.c_str(), side.c_str());
+    write_file_atomic(s.opt.record_path + ".metrics.json", m.dump(2) + "\n");
   }
 }
 

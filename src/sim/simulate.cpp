@@ -2,12 +2,28 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <stdexcept>
 
 namespace af {
+
+long long simulate_step_count(double duration, double dt) {
+  const double n = duration / dt;
+  if (!(n <= static_cast<double>(kMaxSimulateSteps))) {
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "simulate: a trajectory of %.6g s with sim.dt_s = %.6g s is %.6g steps, more "
+                  "than the limit of %lld steps; shorten the trajectory or raise sim.dt_s",
+                  duration, dt, n, kMaxSimulateSteps);
+    throw std::invalid_argument(msg);
+  }
+  return std::llround(n);
+}
 
 std::vector<StepReport> simulate(const Model& m, const Trajectory& traj,
                                  const SimulateOptions& opt) {
   validate(traj);
+  (void)simulate_step_count(traj.t.back() - traj.t.front(), m.spec.dt);  // before any work
   State s = make_state(m);
   Workspace w = make_workspace(m);
   const double t0 = traj.t.front();
@@ -21,7 +37,7 @@ std::vector<StepReport> simulate(const Model& m, const Trajectory& traj,
   }
   s.t = t0;
   const double duration = traj.t.back() - t0;
-  const auto n_steps = static_cast<long long>(std::llround(duration / m.spec.dt));
+  const long long n_steps = simulate_step_count(duration, m.spec.dt);
   const int every = std::max(1, opt.record_every);
   std::vector<StepReport> out;
   out.reserve(static_cast<std::size_t>(n_steps / every + 1));

@@ -138,7 +138,7 @@ TEST(Scenario, OutOfRangeValuesNameKeyValueAndRule) {
             "bend.json: instrument.n_nodes = 2 must be in [3, 100000]");
   EXPECT_EQ(err({"vessel.radius_m=0.05"}),
             "bend.json: vessel.radius_m = 0.05 must be in (0, 0.03)");
-  EXPECT_EQ(err({"sim.dt_s=0"}), "bend.json: sim.dt_s = 0 must be in (0, 0.1]");
+  EXPECT_EQ(err({"sim.dt_s=0"}), "bend.json: sim.dt_s = 0 must be in [0.000001, 0.01]");
   EXPECT_EQ(
       err({"instrument.preset=wire"}).rfind("bend.json: instrument.preset = \"wire\": unknown", 0),
       0u);
@@ -146,6 +146,123 @@ TEST(Scenario, OutOfRangeValuesNameKeyValueAndRule) {
             "bend.json: sim.apply_flow_forces = 1 must be true or false");
   EXPECT_EQ(err({"fusion.weights.collision=0.5"}),
             "bend.json: fusion: used weights sum to 0.644, must sum to 1 (eq. 13) within 1e-9");
+}
+
+TEST(Scenario, AbsurdMagnitudesGetARangeNamingKeyValueAndRule) {
+  auto err = [](std::vector<std::string> o) { return error_of([&] { load_scenario("bend", o); }); };
+  EXPECT_EQ(err({"instrument.length_m=1e300"}),
+            "bend.json: instrument.length_m = 1e+300 must be in (0, 10]");
+  EXPECT_EQ(err({"sim.dt_s=1e-9"}), "bend.json: sim.dt_s = 1e-09 must be in [0.000001, 0.01]");
+  EXPECT_EQ(err({"sim.dt_s=0.05"}), "bend.json: sim.dt_s = 0.05 must be in [0.000001, 0.01]");
+  EXPECT_EQ(err({"trajectory.speed_m_s=1e300"}),
+            "bend.json: trajectory.speed_m_s = 1e+300 must be in [-1, 1]");
+  EXPECT_EQ(err({"trajectory.duration_s=1e300"}),
+            "bend.json: trajectory.duration_s = 1e+300 must be in (0, 3600]");
+  EXPECT_EQ(err({"trajectory={\"points\": [[0, 0, 0], [1, 1e308, 0]]}"}),
+            "bend.json: trajectory.points[1]: insertion = 1e+308 m must be in [-10, 10]");
+  EXPECT_EQ(err({"trajectory={\"points\": [[0, 0, 0], [1e9, 0, 0]]}"}),
+            "bend.json: trajectory.points[1]: t = 1000000000 s must be in [0, 3600]");
+  EXPECT_EQ(err({"trajectory={\"points\": [[0, 0, 0], [1, 0, -1e7]]}"}),
+            "bend.json: trajectory.points[1]: rotation = -10000000 rad must be in "
+            "[-6283.185307179586, 6283.185307179586]");
+  EXPECT_EQ(err({"trajectory.start_insertion_m=-1e308"}),
+            "bend.json: trajectory.start_insertion_m = -1e+308 must be in [-10, 10]");
+  // in range for the key, but the 0.2 m catheter cannot go 0.5 m deep
+  EXPECT_EQ(err({"trajectory.speed_m_s=0.1", "trajectory.duration_s=5"}),
+            "bend.json: trajectory: insertion = 0.5 m at t = 5 s must be within "
+            "+-instrument.length_m = 0.2 m");
+  // the limits themselves are accepted
+  EXPECT_NO_THROW(load_scenario("bend", {"sim.dt_s=1e-6", "trajectory.duration_s=0.001"}));
+  EXPECT_NO_THROW(load_scenario("bend", {"sim.dt_s=0.01"}));
+  EXPECT_NO_THROW(load_scenario("bend", {"trajectory.speed_m_s=-1", "trajectory.duration_s=0.2"}));
+  EXPECT_NO_THROW(load_scenario(
+      "aortic-arch",
+      {"instrument.length_m=10", "trajectory.duration_s=3600", "trajectory.speed_m_s=0.001"}));
+}
+
+TEST(Scenario, TrajectoryCsvMagnitudesAreCheckedWithTheLine) {
+  TempDir dir;
+  const std::string path =
+      write_file(dir.file("t.csv"), "t,insertion,rotation\n0,0,0\n1,1e308,0\n");
+  EXPECT_EQ(error_of([&] { load_trajectory_csv(path); }),
+            path + ":3: insertion = 1e+308 m must be in [-10, 10]");
+  write_file(path, "t,insertion,rotation\n0,0,0\n1e300,0.1,0\n");
+  EXPECT_EQ(error_of([&] { load_trajectory_csv(path); }),
+            path + ":3: t = 1e+300 s must be in [0, 3600]");
+  write_file(path, "t,insertion,rotation\n0,0,0\n1,0.5,0\n");
+  EXPECT_EQ(error_of([&] {
+              load_scenario("bend", {"trajectory={}", "trajectory.file=\"" + path + "\""});
+            }),
+            "bend.json: trajectory: insertion = 0.5 m at t = 1 s must be within "
+            "+-instrument.length_m = 0.2 m");
+}
+
+TEST(Simulate, StepCountIsCappedBeforeAllocating) {
+  // 3600 s at 1 us would be 3.6e9 reports (about 600 GB): refused with the numbers, at once
+  const Scenario sc = load_scenario(
+      "bend", {"sim.dt_s=1e-6", "trajectory.duration_s=3600", "trajectory.speed_m_s=1e-5"});
+  const Model m = build_model(sc.spec);
+  const std::string msg = error_of([&] { simulate(m, *sc.trajectory); });
+  EXPECT_EQ(msg,
+            "simulate: a trajectory of 3600 s with sim.dt_s = 1e-06 s is 3.6e+09 steps, more than "
+            "the limit of 5000000 steps; shorten the trajectory or raise sim.dt_s");
+  EXPECT_EQ(simulate_step_count(2.5e6, 0.5), kMaxSimulateSteps);
+  EXPECT_THROW(simulate_step_count(2.5e6 + 1.0, 0.5), std::invalid_argument);
+  EXPECT_THROW(simulate_step_count(1.0, 0.0), std::invalid_argument);
+}
+
+// every numeric bound that docs/scenario.schema.json states outside the vessel section is what
+// the reader enforces: a value just past it is refused with a message naming the key
+void collect_properties(const json& schema, const json& node, std::vector<const json*>& out);
+void collect_bounded(const json& schema, const json& node, const json& value,
+                     const std::string& path, std::vector<std::pair<std::string, json>>& out);
+
+TEST(ScenarioSchema, BoundsAgreeWithTheReader) {
+  const json schema = json::parse(test::read_file(AF_SOURCE_DIR "/docs/scenario.schema.json"));
+  int checked = 0;
+  for (const char* name : {"bend", "aortic-arch"}) {
+    const json resolved = load_scenario(name).json;
+    std::vector<std::pair<std::string, json>> bounded;
+    for (const char* section : {"instrument", "forces", "fusion", "sim", "trajectory"}) {
+      if (!resolved.contains(section)) continue;
+      collect_bounded(schema, schema["properties"][section], resolved[section], section, bounded);
+    }
+    for (const auto& [key, s] : bounded) {
+      std::vector<double> outside;
+      if (s.contains("minimum"))
+        outside.push_back(std::nextafter(s["minimum"].get<double>(), -1e300));
+      if (s.contains("exclusiveMinimum")) outside.push_back(s["exclusiveMinimum"].get<double>());
+      if (s.contains("maximum"))
+        outside.push_back(std::nextafter(s["maximum"].get<double>(), 1e300));
+      if (s.contains("exclusiveMaximum")) outside.push_back(s["exclusiveMaximum"].get<double>());
+      for (double v : outside) {
+        const std::string set = key + "=" + json(v).dump();
+        SCOPED_TRACE(std::string(name) + " --set " + set);
+        const std::string msg = error_of([&] { load_scenario(name, {set}); });
+        EXPECT_NE(msg.find(key), std::string::npos) << msg;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 30);
+}
+
+void collect_bounded(const json& schema, const json& node, const json& value,
+                     const std::string& path, std::vector<std::pair<std::string, json>>& out) {
+  if (value.is_number()) {
+    if (node.contains("minimum") || node.contains("maximum") || node.contains("exclusiveMinimum") ||
+        node.contains("exclusiveMaximum"))
+      out.emplace_back(path, node);
+    return;
+  }
+  if (!value.is_object()) return;
+  std::vector<const json*> props;
+  collect_properties(schema, node, props);
+  for (const auto& [key, v] : value.items()) {
+    for (const json* p : props) {
+      if (p->contains(key)) collect_bounded(schema, (*p)[key], v, path + "." + key, out);
+    }
+  }
 }
 
 TEST(Scenario, NonFiniteValuesAreErrors) {

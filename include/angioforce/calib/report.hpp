@@ -9,14 +9,20 @@
 #include <vector>
 
 #include "angioforce/calib/calibrate.hpp"
+#include "angioforce/output/output_file.hpp"
 
 namespace af::calib {
 
-/// Writes the report into `dir` (created if missing; each file written atomically). The numbers
-/// in the tables are taken from `weights_doc` (weights_to_json of the same result), so the
-/// report and weights.json agree by construction; each number's cell carries
-/// data-key="<json pointer>" and data-value="<the exact JSON number>". Returns the paths
-/// written. Throws InputError when a file cannot be written.
+/// The report's files under `dir` (index.html and the SVG figures) with their contents, written
+/// nowhere. The numbers in the tables are taken from `weights_doc` (weights_to_json of the same
+/// result), so the report and weights.json agree by construction; each number's cell carries
+/// data-key="<json pointer>" and data-value="<the exact JSON number>".
+std::vector<OutputText> render_report(const std::string& dir, const CalibResult& result,
+                                      const std::vector<AlignedTrace>& traces,
+                                      const nlohmann::json& weights_doc);
+
+/// Writes render_report's files into `dir` (created if missing) as one af::write_files_atomic:
+/// all of them or, on failure, none. Returns the paths written. Throws af::OutputError.
 std::vector<std::string> write_report(const std::string& dir, const CalibResult& result,
                                       const std::vector<AlignedTrace>& traces,
                                       const nlohmann::json& weights_doc);

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "angioforce/calib/calibrate.hpp"
+#include "angioforce/output/output_file.hpp"
 
 namespace af::calib {
 
@@ -32,7 +33,7 @@ nlohmann::json weights_to_json(const CalibResult& result, const Provenance& prov
 /// weights.json is read back by af::load_weights_json (io/scenario.hpp, owned by io): one
 /// reader for simulate, the live loop and the tests here.
 
-/// Writes `text` to `path` atomically (path.tmp, then rename). Throws InputError.
-void write_file_atomic(const std::string& path, const std::string& text);
+/// weights.json and the report are written with af::write_file_atomic / af::OutputFile
+/// (output/output_file.hpp, docs/output-files.md).
 
 }  // namespace af::calib

@@ -100,7 +100,7 @@ class DeviceEmulator {
 };
 
 /// Writes the force log as CSV "t,answered_sequence,sample_index,force,torque,flags,latency"
-/// (atomically: temp file + rename). Throws std::runtime_error naming the file.
+/// (af::OutputFile: atomically, docs/output-files.md). Throws af::OutputError naming the file.
 void write_force_log_csv(const std::string& path, const std::vector<ForceLogEntry>& log);
 
 }  // namespace af

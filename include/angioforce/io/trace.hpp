@@ -1,6 +1,6 @@
 #pragma once
-/// Trace CSV: the columns of docs/architecture.md §3, in SI. Written atomically (temp file + rename) so a
-/// failed run never leaves a half-written output.
+/// Trace CSV: the columns of docs/architecture.md §3, in SI. Written as an af::OutputFile
+/// (docs/output-files.md): atomically, so a failed run never leaves a half-written output.
 
 #include <string>
 #include <vector>
@@ -13,7 +13,7 @@ namespace af {
 /// f_fused,f_proximal,torque_proximal,contacts"
 const char* trace_header() noexcept;
 
-/// Writes reports to `path` atomically. Throws InputError when the file cannot be written.
+/// Writes reports to `path` (af::OutputFile). Throws af::OutputError when it cannot be written.
 void write_trace_csv(const std::string& path, const std::vector<StepReport>& reports);
 
 /// One trace row as read back; a column that was empty (e.g. blood/viscous in a reference

@@ -84,6 +84,7 @@ struct Recording {
   std::string header_json;
   struct Scene {
     std::uint64_t generation = 0;
+    std::size_t record = 0;  ///< index of its record in the file (the header is record 0)
     std::string json;
     std::size_t first_tick_index = 0;  ///< index into `ticks` of the first tick after it
   };
@@ -92,12 +93,16 @@ struct Recording {
   std::optional<std::string> metrics_json;
   bool complete = false;   ///< an end record was read
   bool truncated = false;  ///< stopped at an incomplete or damaged record
+  bool damaged = false;    ///< ... and it was damaged (CRC, length, type, size), not cut off
   std::uint64_t valid_bytes = 0;
-  std::string problem;  ///< what stopped the reading, when truncated
+  std::string problem;  ///< what stopped the reading, when truncated: file, record index, byte
 };
 
-/// Reads a recording up to its last complete record. Throws std::runtime_error when the file
-/// cannot be opened or is not a recording (bad magic, no header).
+/// Reads a recording up to its last complete record. A record cut off by the end of the file
+/// (a killed session) ends the reading with `truncated`; a damaged one (CRC mismatch, impossible
+/// length, wrong size for its type, bad scene JSON) also sets `damaged`. Throws
+/// std::runtime_error when the file cannot be opened or is not a recording (bad magic, no
+/// header).
 Recording read_recording(const std::string& path);
 
 /// Outcome of re-running a recording's inputs through the engine.
@@ -117,7 +122,10 @@ struct ReplayResult {
 /// Rebuilds the scenes from the recording's scene records (load_scenario with the recorded
 /// name and overrides, dt = 1/rate, recorded weights), re-runs every stepped tick's input and
 /// compares the recomputed forces with the recorded ones bit for bit. Throws af::InputError /
-/// std::runtime_error when the recording or its scenario cannot be loaded.
+/// std::runtime_error when the recording or its scenario cannot be loaded, when a record is
+/// damaged (Recording::damaged: the message names the file, the record and its byte offset),
+/// and when a header or scene record holds a value of the wrong type (one line naming the
+/// file, the record and the key).
 ReplayResult replay_recording(const std::string& path);
 
 }  // namespace af
