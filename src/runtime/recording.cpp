@@ -277,7 +277,8 @@ Recording read_recording(const std::string& path) {
     pos += 9 + len;
     rec.valid_bytes = pos;
   }
-  if (rec.header_json.empty()) throw std::runtime_error(path + ": recording has no header record");
+  if (rec.header_json.empty())
+    throw std::runtime_error(rec.damaged ? rec.problem : path + ": recording has no header record");
   return rec;
 }
 

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -179,6 +180,7 @@ TEST_F(OutputsCli, CalibrateWritesWeightsAndReportAllOrNothing) {
   for (StepReport& r : rows) {
     r.f_collision *= 0.9;
     r.f_friction *= 1.2;
+    r.f_blood = r.f_viscous = r.f_sum = std::nan("");  // as a reference without them
   }
   write_trace_csv(ref, rows);
   const std::string calib = "calibrate --scenario bend --set instrument.n_nodes=40 --train '" +
@@ -187,7 +189,11 @@ TEST_F(OutputsCli, CalibrateWritesWeightsAndReportAllOrNothing) {
   // a report file that cannot be replaced (a directory where index.html goes): nothing written,
   // not even weights.json, which comes first
   fs::create_directories(dir_ / "rep" / "index.html");
-  expect_one_line_error(run(calib), file("rep/index.html") + ": cannot write: it is a directory");
+  EXPECT_EQ(run(calib), 1) << err_;
+  EXPECT_NE(err_.find("angioforce: error: " + file("rep/index.html") +
+                      ": cannot write: it is a directory\n"),
+            std::string::npos)
+      << err_;
   EXPECT_FALSE(fs::exists(file("weights.json")));
   EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "rep"), fs::directory_iterator()), 1);
   // with the way clear, both
@@ -236,7 +242,7 @@ class ReplayCli : public OutputsCli {
 TEST_F(ReplayCli, DamagedRecordingIsAnErrorThatSaysWhere) {
   const std::string rec = record();
   ASSERT_EQ(run("replay '" + rec + "'"), 0) << err_;
-  EXPECT_NE(err_.find("forces reproduced bit for bit"), std::string::npos) << err_;
+  EXPECT_NE(out_.find("forces reproduced bit for bit"), std::string::npos) << out_;
 
   // one byte flipped in the middle of the file
   std::string bytes = read_file(rec);
@@ -247,7 +253,7 @@ TEST_F(ReplayCli, DamagedRecordingIsAnErrorThatSaysWhere) {
   expect_one_line_error(run("replay '" + file("damaged.afrec") + "'"), "damaged record");
   EXPECT_NE(err_.find(file("damaged.afrec") + ": record "), std::string::npos) << err_;
   EXPECT_NE(err_.find(" at byte "), std::string::npos) << err_;
-  EXPECT_EQ(err_.find("bit for bit"), std::string::npos) << err_;
+  EXPECT_EQ(out_.find("bit for bit"), std::string::npos) << out_;
 
   // a record's length field overwritten: not mistaken for a cut-off end
   bytes = read_file(rec);
@@ -263,8 +269,10 @@ TEST_F(ReplayCli, CutOffEndIsReplayedUpToTheLastCompleteTick) {
   const auto size = fs::file_size(rec);
   fs::resize_file(rec, size - 37);  // inside the last records, as a kill -9 leaves it
   ASSERT_EQ(run("replay '" + rec + "'"), 0) << err_;
-  EXPECT_NE(err_.find("the session was cut short"), std::string::npos) << err_;
-  EXPECT_NE(err_.find("incomplete record"), std::string::npos) << err_;
+  const std::string log = out_ + err_;
+  EXPECT_NE(log.find("the session was cut short"), std::string::npos) << log;
+  EXPECT_NE(log.find("incomplete record"), std::string::npos) << log;
+  EXPECT_NE(log.find("forces reproduced bit for bit"), std::string::npos) << log;
 }
 
 TEST_F(ReplayCli, WrongTypesInTheJsonNameFileRecordAndKey) {
@@ -290,7 +298,7 @@ TEST_F(ReplayCli, OutIsCheckedBeforeTheReplay) {
   fs::create_directories(dir_ / "adir");
   expect_one_line_error(run("replay '" + rec + "' --out '" + file("adir") + "'"),
                         file("adir") + ": cannot write: it is a directory");
-  EXPECT_EQ(err_.find("replayed"), std::string::npos) << err_;
+  EXPECT_EQ(out_.find("replayed"), std::string::npos) << out_;
 }
 
 }  // namespace
