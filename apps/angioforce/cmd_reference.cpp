@@ -16,6 +16,7 @@
 #include "angioforce/calib/weights_json.hpp"
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/io/trace.hpp"
+#include "angioforce/output/output_file.hpp"
 #include "angioforce/reference/reference.hpp"
 #include "commands.hpp"
 
@@ -37,6 +38,7 @@ struct ReferenceCliOptions {
 };
 
 void run_reference_cmd(const ReferenceCliOptions& o) {
+  (void)plan_output(o.out);  // fail before the run when the trace cannot be written there
   const Scenario sc = load_scenario(o.scenario, o.overrides);
   // the trajectory: a CSV, a constant-speed push, or the scenario's own
   Trajectory traj;
