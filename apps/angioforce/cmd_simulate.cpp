@@ -217,7 +217,20 @@ void run_simulate(const SimulateArgs& a) {
 void register_simulate(CLI::App& app) {
   // scenarios
   CLI::App* list = app.add_subcommand("scenarios", "List the built-in scenarios");
-  list->callback([] {
+  auto branches_of = std::make_shared<std::string>();
+  list->add_option("--branches", *branches_of,
+                   "list the centerline branches of this scenario: the trace's tip_branch index "
+                   "and name");
+  list->callback([branches_of] {
+    if (!branches_of->empty()) {
+      // the indices are those of the trace's tip_branch column (-1: still in the sheath)
+      const Scenario sc = load_scenario(*branches_of, {});
+      const auto& tree = sc.spec.lumen->centerline().branches;
+      for (std::size_t b = 0; b < tree.size(); ++b) {
+        std::printf("%2zu %-22s parent %2d\n", b, tree[b].name.c_str(), tree[b].parent_index);
+      }
+      return;
+    }
     for (const auto& [name, description] : builtin_scenarios()) {
       std::printf("%-14s %s\n", name.c_str(), description.c_str());
     }

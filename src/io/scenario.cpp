@@ -476,6 +476,60 @@ VesselResult read_vessel(Obj& root) {
 // ---------------------------------------------------------------------------------------------
 // instrument, forces, fusion, sim, trajectory
 
+// one section of the instrument; defaults from `def` (the preset's section or the last one)
+Section read_section(Obj& c, const Section& def) {
+  Section x = def;
+  x.length = c.number("length_m", def.length, positive());
+  x.radius = c.number("radius_m", def.radius, positive());
+  x.inner_radius = c.number("inner_radius_m", def.inner_radius, range(0.0, x.radius, false, true));
+  x.young_modulus = c.number("young_modulus_pa", def.young_modulus, positive());
+  x.density = c.number("density_kg_m3", def.density, positive());
+  x.transition = c.number("transition_m", def.transition, non_negative());
+  const std::string shape = c.string("shape", rest_shape_name(def.shape));
+  if (shape == "straight") {
+    x.shape = RestShape::kStraight;
+  } else if (shape == "angled") {
+    x.shape = RestShape::kAngled;
+    x.angle = c.number("angle_rad", def.angle, range(-4.0 * kPi, 4.0 * kPi));
+    x.angle_distance = c.number("angle_distance_m", def.angle_distance, non_negative());
+    x.bend_length = c.number("bend_length_m", def.bend_length, positive());
+  } else if (shape == "j") {
+    x.shape = RestShape::kJ;
+    x.angle = c.number("angle_rad", def.angle, range(-4.0 * kPi, 4.0 * kPi));
+    x.j_radius = c.number("j_radius_m", def.j_radius, positive());
+  } else if (shape == "profile") {
+    x.shape = RestShape::kProfile;
+    const json* pr = c.find("profile");
+    if (pr) {
+      if (!pr->is_array() || pr->size() < 2)
+        fail(c.ctx(), c.key_path("profile") + " must be a list of at least 2 [s_m, kappa_per_m]");
+      x.profile.clear();
+      for (std::size_t k = 0; k < pr->size(); ++k) {
+        const json& pt = (*pr)[k];
+        const std::string kp = "profile[" + std::to_string(k) + "]";
+        if (!pt.is_array() || pt.size() != 2)
+          fail(c.ctx(), c.key_path(kp) + " = " + pt.dump() + " must be [s_m, kappa_per_m]");
+        const double sk = c.as_number(kp + "[0]", pt[0], non_negative());
+        const double kk = c.as_number(kp + "[1]", pt[1], any_value());
+        if (k == 0 ? sk != 0.0 : sk <= x.profile.back().s)
+          fail(c.ctx(), c.key_path(kp) + "[0] = " + pt[0].dump() +
+                            (k == 0 ? " must be 0" : " must be > the previous s"));
+        x.profile.push_back({sk, kk});
+      }
+    } else if (x.profile.size() < 2) {
+      fail(c.ctx(), c.key_path("profile") + " is required for shape \"profile\"");
+    }
+    json out = json::array();
+    for (const auto& pt : x.profile) out.push_back({pt.s, pt.kappa});
+    c.out()["profile"] = out;
+  } else {
+    fail(c.ctx(),
+         c.key_path("shape") + " = \"" + shape + "\" is not one of straight, angled, j, profile");
+  }
+  c.finish();
+  return x;
+}
+
 InstrumentParams read_instrument(Obj& root) {
   Obj in = root.object("instrument");
   InstrumentParams p;
@@ -488,16 +542,68 @@ InstrumentParams read_instrument(Obj& root) {
     }
   }
   p.name = in.string("name", p.name);
-  p.radius = in.number("radius_m", p.radius, positive());
-  p.inner_radius = in.number("inner_radius_m", p.inner_radius, range(0.0, p.radius, false, true));
-  p.young_modulus = in.number("young_modulus_pa", p.young_modulus, positive());
+  // sections replace the preset's; without any, the uniform keys describe the whole rod
+  if (const json* secs = in.find("sections")) {
+    if (!secs->is_array() || secs->empty())
+      fail(in.ctx(), in.key_path("sections") + " must be a non-empty list of sections");
+    std::vector<Section> read;
+    json& out_list = in.out()["sections"] = json::array();
+    for (std::size_t j = 0; j < secs->size(); ++j) {
+      Section def;
+      if (j < p.sections.size()) {
+        def = p.sections[j];
+      } else if (!read.empty()) {
+        def = read.back();
+        def.shape = RestShape::kStraight;
+        def.profile.clear();
+      } else {
+        def.radius = p.radius;
+        def.inner_radius = p.inner_radius;
+        def.young_modulus = p.young_modulus;
+        def.density = p.density;
+      }
+      out_list.push_back(json::object());
+      Obj c(in.ctx(), (*secs)[j], in.key_path("sections") + "[" + std::to_string(j) + "]",
+            out_list.back());
+      read.push_back(read_section(c, def));
+    }
+    p.sections = std::move(read);
+  } else if (!p.sections.empty()) {
+    // write the preset's sections out, so the saved scenario says what ran
+    json& out_list = in.out()["sections"] = json::array();
+    for (std::size_t j = 0; j < p.sections.size(); ++j) {
+      out_list.push_back(json::object());
+      Obj c(in.ctx(), empty_object(), in.key_path("sections") + "[" + std::to_string(j) + "]",
+            out_list.back());
+      p.sections[j] = read_section(c, p.sections[j]);
+    }
+  }
+  if (p.sections.empty()) {
+    p.radius = in.number("radius_m", p.radius, positive());
+    p.inner_radius = in.number("inner_radius_m", p.inner_radius, range(0.0, p.radius, false, true));
+    p.young_modulus = in.number("young_modulus_pa", p.young_modulus, positive());
+    p.density = in.number("density_kg_m3", p.density, positive());
+  } else {
+    for (const char* k : {"radius_m", "inner_radius_m", "young_modulus_pa", "density_kg_m3"}) {
+      if (in.has(k))
+        fail(in.ctx(), in.key_path(k) + " cannot be set on a sectioned instrument; set it on " +
+                           in.key_path("sections[i]"));
+    }
+    const Section& tip = p.sections.front();
+    p.radius = tip.radius;
+    p.inner_radius = tip.inner_radius;
+    p.young_modulus = tip.young_modulus;
+    p.density = tip.density;
+  }
   p.poisson_ratio = in.number("poisson_ratio", p.poisson_ratio, range(-1.0, 0.5, true, true));
-  p.density = in.number("density_kg_m3", p.density, positive());
   p.length = in.number("length_m", p.length, positive());
   p.n_nodes = in.integer("n_nodes", p.n_nodes, 3, 100000);
+  p.fine_spacing = in.number("fine_spacing_m", p.fine_spacing, non_negative());
+  p.fine_length = in.number("fine_length_m", p.fine_length, positive());
   in.finish();
   try {
     validate(p);
+    (void)p.node_arc_lengths();  // the grading fits the node count
   } catch (const std::invalid_argument& e) {
     fail(in.ctx(), e.what());
   }

@@ -53,7 +53,7 @@ struct TempGuard {
 
 const char* trace_header() noexcept {
   return "t,insertion,rotation,tip_x,tip_y,tip_z,f_collision,f_friction,f_blood,f_viscous,"
-         "f_sum,f_fused,f_proximal,torque_proximal,contacts";
+         "f_sum,f_fused,f_proximal,torque_proximal,contacts,tip_rotation,tip_branch";
 }
 
 void write_trace_csv(const std::string& path, const std::vector<StepReport>& reports) {
@@ -79,6 +79,11 @@ void write_trace_csv(const std::string& path, const std::vector<StepReport>& rep
       line += ',';
     }
     line += std::to_string(r.contacts);
+    // appended after the original columns (docs/scenario.md "Trace CSV")
+    line += ',';
+    append_double(line, r.tip_rotation);
+    line += ',';
+    line += std::to_string(r.tip_branch);
     line += '\n';
     ok = std::fwrite(line.data(), 1, line.size(), f) == line.size();
   }

@@ -1,5 +1,6 @@
 #include "angioforce/sim/model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -64,17 +65,55 @@ Model build_model(ModelSpec spec) {
   }
   require(std::abs(wsum - 1.0) < 1e-6, "fusion weights sum", wsum, "must be 1");
 
-  // derive the discretization
+  // derive the discretization: node places, then per-node and per-edge properties
   Model m;
   const InstrumentParams& ip = spec.instrument;
-  m.n_nodes = ip.n_nodes;
-  m.h = ip.segment_length();
-  m.node_mass = ip.density * ip.area() * m.h;
-  m.node_inertia = ip.density * ip.polar_moment() * m.h;
-  m.stretch_stiffness = ip.young_modulus * ip.area() / m.h;
-  m.bend_stiffness = ip.bending_stiffness();
-  m.twist_stiffness = ip.torsional_stiffness();
-  m.contact_area = kPi * ip.radius * ip.radius;
+  const int n = ip.n_nodes;
+  m.n_nodes = n;
+  m.u = ip.node_arc_lengths();  // throws when too few nodes for the grading
+  const auto nn = static_cast<std::size_t>(n);
+  m.edge_len.resize(nn - 1);
+  for (int e = 0; e + 1 < n; ++e) m.edge_len[e] = m.u[e] - m.u[e + 1];
+  m.h = *std::min_element(m.edge_len.begin(), m.edge_len.end());
+  m.mass.resize(nn);
+  m.radius.resize(nn);
+  m.area.resize(nn);
+  m.ei.resize(nn);
+  m.rest_turn.assign(nn, 0.0);
+  m.node_gj.assign(nn, 0.0);
+  m.edge_ea.resize(nn - 1);
+  m.edge_inertia.resize(nn - 1);
+  for (int i = 0; i < n; ++i) {
+    const RodPoint q = ip.at(m.u[i]);
+    // a node carries half of each adjacent edge; an end node a whole edge (as the uniform rod
+    // always did: every node the same mass)
+    const double lo = i + 1 < n ? m.edge_len[i] : m.edge_len[i - 1];
+    const double hi = i > 0 ? m.edge_len[i - 1] : m.edge_len[i];
+    const double cell = 0.5 * (lo + hi);
+    m.mass[i] = q.rho_a * cell;
+    m.radius[i] = q.radius;
+    m.area[i] = kPi * q.radius * q.radius;
+    m.ei[i] = q.ei;
+    m.node_gj[i] = q.gj / cell;
+    if (i > 0 && i + 1 < n) {
+      // rest turning angle: the rest curvature integrated over the node's cell
+      m.rest_turn[i] =
+          ip.rest_turn(m.u[i] - 0.5 * m.edge_len[i], m.u[i] + 0.5 * m.edge_len[i - 1], 64);
+      if (m.rest_turn[i] != 0.0) m.shaped = true;
+    }
+  }
+  for (int e = 0; e + 1 < n; ++e) {
+    const RodPoint q = ip.at(0.5 * (m.u[e] + m.u[e + 1]));
+    m.edge_ea[e] = q.ea / m.edge_len[e];
+    m.edge_inertia[e] = q.rho_j * m.edge_len[e];
+  }
+  const RodPoint tip = ip.at(0.0);
+  m.node_mass = m.mass[nn - 1];
+  m.node_inertia = m.edge_inertia[nn - 2];
+  m.stretch_stiffness = m.edge_ea[nn - 2];
+  m.bend_stiffness = tip.ei;
+  m.twist_stiffness = tip.gj;
+  m.contact_area = kPi * tip.radius * tip.radius;
   m.spec = std::move(spec);
   return m;
 }
@@ -86,6 +125,7 @@ State make_state(const Model& m) {
   s.v.assign(n, Vec3::Zero());
   s.twist.assign(n - 1, 0.0);
   s.twist_rate.assign(n - 1, 0.0);
+  s.ref_dir.assign(n - 1, any_orthogonal(m.spec.access.direction));
   s.deformation.assign(n, 0.0);
   s.hints.assign(n, -1);
   s.contact.assign(n, NodeContact{});
@@ -118,6 +158,10 @@ Workspace make_workspace(const Model& m) {
   w.blood_v.assign(n, Vec3::Zero());
   w.blood_f.assign(n, 0.0);
   w.blood_dir.assign(n, Vec3::UnitX());
+  w.tangent.assign(n, Vec3::UnitX());
+  w.ref_twist.assign(n, 0.0);
+  w.rest_c.assign(n + 1, Vec3::Zero());
+  w.bend_w.assign(n + 1, 0.0);
   return w;
 }
 

@@ -7,14 +7,16 @@ namespace af::detail {
 /// Half-bandwidth of the rod system: 3 DOF per node, bending couples nodes two apart.
 constexpr int kBand = 8;
 
+/// A node leaves the sheath once it is this fraction of its distal edge past the access point
+/// (docs/physics.md §2: the clamp is a virtual node at the access point itself).
+constexpr double kFreeFraction = 0.1;
+
 /// Distance of node i from the tip along the rod at rest [m].
-inline double material_from_tip(const Model& m, int i) noexcept {
-  return (m.n_nodes - 1 - i) * m.h;
-}
+inline double material_from_tip(const Model& m, int i) noexcept { return m.u[i]; }
 
 /// First node inside the body at `insertion`: nodes [first_free, n) are free, the rest lie
-/// in the sheath. A node exactly at the access point still counts as in the sheath (it is the
-/// clamp).
+/// in the sheath (or within kFreeFraction of an edge past the access point, on its axis).
+/// At least two nodes always stay in the sheath.
 int first_free_node(const Model& m, double insertion) noexcept;
 
 /// Straight configuration: every node on the sheath axis at `insertion`, at rest.

@@ -1,6 +1,14 @@
-// One step of the instrument dynamics: a discrete elastic rod integrated by linearly implicit
-// (backward) Euler, with the wall contact, friction, blood-flow and viscous forces of the paper
-// treated inside the same linear solve. docs/physics.md derives every term.
+// One step of the instrument dynamics: a discrete elastic rod with a material frame, integrated
+// by linearly implicit (backward) Euler, with the wall contact, friction, blood-flow and viscous
+// forces of the paper treated inside the same linear solve. docs/physics.md derives every term.
+//
+// The step reads as named stages, in the order MuJoCo's mj_step runs its own (input, positions,
+// collision, forces, assembly, solve, integrate, report):
+//   accept_input -> place_sheath -> query_lumen -> calc_wall_forces -> calc_flow_forces ->
+//   calc_elastic_forces -> assemble_system -> solve_positions -> integrate_positions ->
+//   transport_frames -> solve_twist -> report_forces -> guard_non_finite
+// Each force stage calls the kernels of angioforce/forces (tested in tests/forces) for the
+// element laws; the stages only map them onto nodes and linearize them for the implicit solve.
 #include <algorithm>
 #include <cmath>
 
@@ -13,11 +21,24 @@ namespace af {
 namespace detail {
 
 int first_free_node(const Model& m, double insertion) noexcept {
-  // node i is free when its distance from the tip u_i = (n-1-i) h is < insertion
-  const double a = (m.n_nodes - 1) - insertion / m.h;
-  int k = static_cast<int>(std::floor(a)) + 1;
-  // keep at least two nodes in the sheath: they clamp position and tangent
-  return std::clamp(k, 2, m.n_nodes);
+  // node i is free once it is kFreeFraction of its distal edge past the access point; the
+  // distance past it, q - u_i, grows with i, so the free nodes are a suffix [k, n)
+  const int n = m.n_nodes;
+  auto is_free = [&](int i) {
+    const double edge = m.edge_len[std::min(i, n - 2)];
+    return insertion - m.u[i] >= kFreeFraction * edge;
+  };
+  int lo = 0, hi = n;  // first free in [lo, hi]
+  while (lo < hi) {
+    const int mid = (lo + hi) / 2;
+    if (is_free(mid)) {
+      hi = mid;
+    } else {
+      lo = mid + 1;
+    }
+  }
+  // keep at least two nodes in the sheath
+  return std::clamp(lo, 2, n);
 }
 
 void place_in_sheath(const Model& m, State& s, double insertion, double rotation) noexcept {
@@ -32,6 +53,7 @@ void place_in_sheath(const Model& m, State& s, double insertion, double rotation
   }
   std::fill(s.twist.begin(), s.twist.end(), rotation);
   std::fill(s.twist_rate.begin(), s.twist_rate.end(), 0.0);
+  std::fill(s.ref_dir.begin(), s.ref_dir.end(), any_orthogonal(d));
   s.input = DeviceInput{insertion, rotation};
 }
 
@@ -52,9 +74,634 @@ inline void add_offdiag_block(const BandView& a, int bi, int bj, const Mat3& blk
     for (int c = 0; c < 3; ++c) row[off + r - c] += blk(r, c);
   }
 }
-
 inline void add_diag_scalar(const BandView& a, int bi, double v) noexcept {
   for (int r = 0; r < 3; ++r) a.at(3 * bi + r, 3 * bi + r) += v;
+}
+inline Vec3 get3(const std::vector<double>& v, int i) noexcept {
+  return {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+}
+inline void set3(std::vector<double>& v, int i, const Vec3& x) noexcept {
+  v[3 * i] = x.x();
+  v[3 * i + 1] = x.y();
+  v[3 * i + 2] = x.z();
+}
+
+// Rotation taking unit t1 to unit t2 about t1 x t2 (parallel transport), applied to v.
+inline Vec3 transport(const Vec3& t1, const Vec3& t2, const Vec3& v) noexcept {
+  const Vec3 k = t1.cross(t2);
+  const double c = t1.dot(t2);
+  if (c <= -1.0 + 1e-12) return v;  // antiparallel: no unique transport (never in a step)
+  return c * v + k.cross(v) + (k.dot(v) / (1.0 + c)) * k;
+}
+
+// Material director d1 of edge e: the reference director turned by the twist about the tangent.
+inline Vec3 material_d1(const State& s, const Vec3& t, int e) noexcept {
+  const Vec3& a = s.ref_dir[e];
+  return std::cos(s.twist[e]) * a + std::sin(s.twist[e]) * t.cross(a);
+}
+
+// Everything the stages share within one step.
+struct StepCtx {
+  StepCtx(const Model& model, State& state, Workspace& work) noexcept
+      : m(model), s(state), w(work), n(model.n_nodes), dt(model.spec.dt) {}
+  const Model& m;
+  State& s;
+  Workspace& w;
+  StepReport rep;
+  DeviceInput in;
+  int n = 0;
+  int k = 0;        // first free node
+  int kq = 0;       // first node queried against the lumen
+  double q = 0.0;   // [m] insertion
+  double l0 = 0.0;  // [m] distance of the first free node past the access point
+  double dt = 0.0;  // [s]
+  bool ok = true;
+};
+
+// One bending joint of the free chain. Joint j = -1 is the virtual node at the access point
+// (incoming direction d, outgoing to node k); joint j >= k is node j. Its curvature vector
+// c = sum_p coef[p] x_{node[p]} + cst is linear in the positions (docs/physics.md §1).
+struct Joint {
+  int node[3] = {-1, -1, -1};  // -1: no node (the fixed access point)
+  double coef[3] = {0.0, 0.0, 0.0};
+  Vec3 cst = Vec3::Zero();
+  double weight = 0.0;  // [N m] EI over the joint's cell length
+  double cell = 0.0;    // [m] that cell length
+  int edge_in = 0;      // edges whose frames carry the rest curvature
+  int edge_out = 0;
+};
+
+Joint make_joint(const StepCtx& c, int j) noexcept {
+  const Model& m = c.m;
+  const Vec3& p = m.spec.access.point;
+  const Vec3& d = m.spec.access.direction;
+  Joint jt;
+  if (j < 0) {
+    // c_P = (x_k - P)/l0 - d
+    jt.node[0] = c.k;
+    jt.coef[0] = 1.0 / c.l0;
+    jt.cst = -p / c.l0 - d;
+    jt.cell = 0.5 * c.l0;
+    jt.weight = m.ei[c.k - 1] / jt.cell;
+    jt.edge_in = c.k - 2;
+    jt.edge_out = c.k - 1;
+    return jt;
+  }
+  const double hi = m.edge_len[j];
+  if (j == c.k) {
+    // c_k = (x_{k+1} - x_k)/h_k - (x_k - P)/l0
+    jt.node[0] = j;
+    jt.coef[0] = -1.0 / hi - 1.0 / c.l0;
+    jt.node[1] = j + 1;
+    jt.coef[1] = 1.0 / hi;
+    jt.cst = p / c.l0;
+    jt.cell = 0.5 * (c.l0 + hi);
+  } else {
+    const double hm = m.edge_len[j - 1];
+    jt.node[0] = j - 1;
+    jt.coef[0] = 1.0 / hm;
+    jt.node[1] = j;
+    jt.coef[1] = -1.0 / hm - 1.0 / hi;
+    jt.node[2] = j + 1;
+    jt.coef[2] = 1.0 / hi;
+    jt.cell = 0.5 * (hm + hi);
+  }
+  jt.weight = m.ei[j] / jt.cell;
+  jt.edge_in = j - 1;
+  jt.edge_out = j;
+  return jt;
+}
+
+inline Vec3 joint_curvature(const Joint& jt, const std::vector<Vec3>& x) noexcept {
+  Vec3 cv = jt.cst;
+  for (int p = 0; p < 3; ++p)
+    if (jt.node[p] >= 0) cv += jt.coef[p] * x[jt.node[p]];
+  return cv;
+}
+
+// rest turning angle of a joint: the rest curvature integrated over the joint's cell; the two
+// joints at the access point have cells that move with the insertion
+inline double joint_rest_turn(const StepCtx& c, const Joint& jt, int j) noexcept {
+  const Model& m = c.m;
+  if (!m.shaped) return 0.0;
+  constexpr int kSamples = 8;
+  const InstrumentParams& ip = m.spec.instrument;
+  if (j < 0) return ip.rest_turn(c.q - jt.cell, c.q, kSamples);
+  if (j == c.k) return ip.rest_turn(m.u[j] - 0.5 * m.edge_len[j], m.u[j] + 0.5 * c.l0, kSamples);
+  return m.rest_turn[j];
+}
+
+// rest curvature vector of a joint in the world: 2 sin(theta/2) along the mean material d1 of
+// its two edges, orthogonal to the joint's bisector tangent
+inline Vec3 joint_rest_vector(const StepCtx& c, const Joint& jt, int j, const Vec3& t_in,
+                              const Vec3& t_out) noexcept {
+  const double turn = joint_rest_turn(c, jt, j);
+  if (turn == 0.0) return Vec3::Zero();
+  Vec3 tb = t_in + t_out;
+  const double nb = tb.norm();
+  if (!(nb > 1e-12)) return Vec3::Zero();
+  tb /= nb;
+  Vec3 d1 = material_d1(c.s, t_in, jt.edge_in) + material_d1(c.s, t_out, jt.edge_out);
+  d1 -= d1.dot(tb) * tb;
+  const double nd = d1.norm();
+  if (!(nd > 1e-12)) return Vec3::Zero();
+  return (2.0 * std::sin(0.5 * turn) / nd) * d1;
+}
+
+// unit tangent of the incoming / outgoing side of joint j, from positions x
+inline void joint_tangents(const StepCtx& c, int j, const std::vector<Vec3>& x, Vec3& t_in,
+                           Vec3& t_out) noexcept {
+  const Vec3& p = c.m.spec.access.point;
+  const Vec3& d = c.m.spec.access.direction;
+  if (j < 0) {
+    t_in = d;
+    t_out = (x[c.k] - p).normalized();
+  } else if (j == c.k) {
+    t_in = (x[j] - p).normalized();
+    t_out = (x[j + 1] - x[j]).normalized();
+  } else {
+    t_in = (x[j] - x[j - 1]).normalized();
+    t_out = (x[j + 1] - x[j]).normalized();
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// stages
+
+// accept the input, or keep the last one when it is not finite or out of range
+void accept_input(StepCtx& c, const DeviceInput& input) noexcept {
+  c.in = input;
+  const double q_max = c.m.u[2];
+  if (!std::isfinite(c.in.insertion) || !std::isfinite(c.in.rotation) || c.in.insertion < 0.0 ||
+      c.in.insertion > q_max) {
+    c.rep.events |= kEventInputRejected;
+    c.in = c.s.input;
+  }
+  c.q = c.in.insertion;
+}
+
+// sheath: which nodes are free, the prescribed motion of the others, immersed cell lengths
+void place_sheath(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  const int n = c.n;
+  const Vec3& p = m.spec.access.point;
+  const Vec3& d = m.spec.access.direction;
+  c.k = first_free_node(m, c.q);
+  c.l0 = c.k < n ? c.q - m.u[c.k] : 0.0;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 dxi = i < c.k ? Vec3(p + (c.q - m.u[i]) * d - c.s.x[i]) : Vec3::Zero();
+    set3(w.dx, i, dxi);
+  }
+  // immersed length of each node's cell (material coordinate from the tip), clipped at q
+  c.kq = n;
+  for (int i = 0; i < n; ++i) {
+    const double lo = m.u[i] - (i + 1 < n ? 0.5 * m.edge_len[i] : 0.0);
+    const double hi = std::min(m.u[i] + (i > 0 ? 0.5 * m.edge_len[i - 1] : 0.0), c.q);
+    w.immersed[i] = std::max(0.0, hi - lo);
+    if (w.immersed[i] > 0.0 && c.kq == n) c.kq = i;
+  }
+  c.kq = std::min(c.kq, std::max(0, c.k - 1));
+  // unit edge tangents at the start of the step (frames, friction)
+  for (int e = 0; e + 1 < n; ++e) {
+    const Vec3 dv = c.s.x[e + 1] - c.s.x[e];
+    const double l = dv.norm();
+    w.tangent[e] = l > 0.0 ? Vec3(dv / l) : d;
+  }
+}
+
+// ask the lumen about every node that is (partly) inside the body: one call for all
+void query_lumen(StepCtx& c) noexcept {
+  const int kq = c.kq;
+  const int cnt = c.n - kq;
+  if (cnt <= 0) return;
+  c.m.spec.lumen->query_batch(std::span<const Vec3>(c.s.x.data() + kq, cnt),
+                              std::span<LumenSample>(c.w.samples.data() + kq, cnt),
+                              std::span<std::int32_t>(c.s.hints.data() + kq, cnt));
+}
+
+// contact of the free nodes: collision (paper eq. 1-2) and friction (eq. 3), linearized
+void calc_wall_forces(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  const State& s = c.s;
+  const ForceParams& fp = m.spec.forces;
+  const int n = c.n;
+  for (int i = 0; i < n; ++i) {
+    w.f[i] = s.f_applied[i] + Vec3(0.0, 0.0, -m.spec.gravity * m.mass[i]);
+    w.contact_k[i] = 0.0;
+    w.contact_d[i] = 0.0;
+    w.contact_f0[i] = 0.0;
+    w.friction_c[i] = 0.0;
+  }
+  for (int i = c.k; i < n; ++i) {
+    const LumenSample& ls = w.samples[i];
+    const double r = m.radius[i];
+    const double dX = r - ls.clearance;
+    if (!(dX > 0.0)) continue;
+    // one paper element covers the rod length 2r whose footprint is S = pi r^2: a node of
+    // cell l_c carries K l_c / (2r) (docs/physics.md §3)
+    const double l_c =
+        (i == n - 1) ? 0.5 * m.edge_len[n - 2] : 0.5 * (m.edge_len[i - 1] + m.edge_len[i]);
+    const double k_wall =
+        calc_wall_stiffness(fp.collision.wall_modulus, m.area[i], ls.wall_thickness) * l_c /
+        (2.0 * r);
+    // spring part of eq. (1) at the start of the step; beyond max_deformation the wall is stiff
+    double f_spring = 0.0;
+    double kc = k_wall;
+    if (dX <= fp.collision.max_deformation) {
+      f_spring = calc_collision_force(dX, 0.0, k_wall, 0.0);
+    } else {
+      const double k_stiff = fp.collision.stiff_wall_stiffness * l_c;
+      f_spring = calc_collision_force(fp.collision.max_deformation, 0.0, k_wall, 0.0) +
+                 calc_collision_force(dX - fp.collision.max_deformation, 0.0, k_stiff, 0.0);
+      kc = k_stiff;
+      c.rep.events |= kEventExcessiveDeformation;
+    }
+    w.contact_n[i] = ls.n_wall;
+    w.contact_k[i] = kc;
+    w.contact_d[i] = fp.collision.damping_ratio * 2.0 * std::sqrt(kc * m.mass[i]);
+    w.contact_f0[i] = f_spring;
+    w.f[i] += f_spring * ls.n_wall;
+    // friction (eq. 3) against the surface sliding (axial, lateral, rotational), as the viscous
+    // coefficient mu F_c / sqrt(s^2 + v0^2): the kernel's Coulomb value at speed sqrt(s^2+v0^2)
+    const Vec3 v_t = s.v[i] - s.v[i].dot(ls.n_wall) * ls.n_wall;
+    const double omega =
+        0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(n - 2, i)]);
+    const double v_eff = std::sqrt(v_t.squaredNorm() + (r * omega) * (r * omega) +
+                                   fp.friction.stick_velocity * fp.friction.stick_velocity);
+    if (v_eff > 0.0)
+      w.friction_c[i] = calc_friction_force(fp.friction.mu, f_spring, v_eff, 0.0) / v_eff;
+  }
+}
+
+// blood flow (paper eq. 5-9) and viscous drag (eq. 10-11) on each immersed cell
+void calc_flow_forces(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  const ForceParams& fp = m.spec.forces;
+  for (int i = 0; i < c.n; ++i) {
+    w.viscous_c[i] = 0.0;
+    w.blood_v[i].setZero();
+    w.blood_f[i] = 0.0;
+  }
+  for (int i = c.kq; i < c.n; ++i) {
+    const double l = w.immersed[i];
+    if (l <= 0.0) continue;
+    const LumenSample& ls = w.samples[i];
+    const double qf = std::abs(ls.flow_along_tangent);
+    const Vec3 dir = ls.flow_along_tangent >= 0.0 ? ls.tangent : Vec3(-ls.tangent);
+    const double fb = calc_blood_force(fp.blood.viscosity, l, ls.radius, qf, m.area[i]);
+    w.blood_f[i] = fb;
+    w.blood_dir[i] = dir;
+    w.blood_v[i] = calc_mean_blood_velocity(qf, ls.radius, m.radius[i]) * dir;
+    // Stokes drag is linear in the speed: its coefficient is the kernel at unit speed
+    w.viscous_c[i] = calc_viscous_force(fp.viscous.stokes_k, fp.blood.viscosity, 1.0, l);
+    if (m.spec.apply_flow_forces && i >= c.k) w.f[i] += fb * dir;
+  }
+}
+
+// elastic forces of the free chain: stretching of every edge that touches a free node, and
+// bending toward the rest curvature at the access-point joint and every free interior node
+void calc_elastic_forces(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  const State& s = c.s;
+  const int n = c.n;
+  if (c.k >= n) return;
+  for (int e = c.k - 1; e + 1 < n; ++e) {
+    const Vec3 dv = s.x[e + 1] - s.x[e];
+    const double l = dv.norm();
+    const Vec3 fs = m.edge_ea[e] * (l - m.edge_len[e]) * (dv / l);
+    w.f[e] += fs;
+    w.f[e + 1] -= fs;
+  }
+  for (int j = -1; j < n - 1; ++j) {
+    if (j >= 0 && j < c.k) j = c.k;
+    if (j >= n - 1) break;
+    const Joint jt = make_joint(c, j);
+    Vec3 rest = Vec3::Zero();
+    if (m.shaped) {
+      Vec3 t_in, t_out;
+      joint_tangents(c, j, s.x, t_in, t_out);
+      rest = joint_rest_vector(c, jt, j, t_in, t_out);
+    }
+    w.rest_c[j + 1] = rest;
+    w.bend_w[j + 1] = jt.weight;
+    const Vec3 g = jt.weight * (joint_curvature(jt, s.x) - rest);
+    for (int p = 0; p < 3; ++p)
+      if (jt.node[p] >= 0) w.f[jt.node[p]] -= jt.coef[p] * g;
+  }
+}
+
+// assemble (M/dt^2 + C/dt + K) dx = M v/dt + f for the free rows
+void assemble_system(StepCtx& c) noexcept {
+  using detail::kBand;
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  const State& s = c.s;
+  const int n = c.n;
+  const double dt = c.dt;
+  const int n0 = std::max(0, c.k - 1);
+  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(3 * n0) * (kBand + 1), w.band.end(), 0.0);
+  const BandView a{w.band.data(), 3 * n, kBand};
+  for (int i = n0; i < n; ++i) {
+    add_diag_scalar(a, i, m.mass[i] / (dt * dt));
+    if (i < c.k) continue;
+    add_diag_scalar(a, i, (m.spec.mass_damping * m.mass[i] + w.viscous_c[i]) / dt);
+    if (w.contact_k[i] > 0.0) {
+      const Vec3& nn = w.contact_n[i];
+      const Mat3 nnt = nn * nn.transpose();
+      const Mat3 blk = (w.contact_k[i] + w.contact_d[i] / dt) * nnt +
+                       (w.friction_c[i] / dt) * (Mat3::Identity() - nnt);
+      add_diag_block(a, i, blk);
+    }
+  }
+  if (c.k >= n) return;
+  for (int e = c.k - 1; e + 1 < n; ++e) {
+    const Vec3 dv = s.x[e + 1] - s.x[e];
+    const double l = dv.norm();
+    const Vec3 t = dv / l;
+    const Mat3 tt = t * t.transpose();
+    // geometric stiffness only when stretched, so the matrix stays positive definite
+    const double ks = m.edge_ea[e];
+    const Mat3 hs = ks * (tt + std::max(0.0, 1.0 - m.edge_len[e] / l) * (Mat3::Identity() - tt));
+    add_diag_block(a, e, hs);
+    add_diag_block(a, e + 1, hs);
+    add_offdiag_block(a, e + 1, e, -hs);
+  }
+  // bending: constant Hessian weight coef_p coef_q I, with Rayleigh damping beta K / dt
+  const double damp = 1.0 + m.spec.stiffness_damping / dt;
+  for (int j = -1; j < n - 1; ++j) {
+    if (j >= 0 && j < c.k) j = c.k;
+    if (j >= n - 1) break;
+    const Joint jt = make_joint(c, j);
+    const double kw = jt.weight * damp;
+    for (int p = 0; p < 3; ++p) {
+      if (jt.node[p] < 0) continue;
+      for (int q = 0; q < 3; ++q) {
+        if (jt.node[q] < 0 || jt.node[q] > jt.node[p]) continue;
+        const double v = kw * jt.coef[p] * jt.coef[q];
+        for (int r = 0; r < 3; ++r) a.at(3 * jt.node[p] + r, 3 * jt.node[q] + r) += v;
+      }
+    }
+  }
+  for (int i = c.k; i < n; ++i) {
+    const Vec3 b = m.mass[i] * s.v[i] / dt + w.f[i] + w.viscous_c[i] * w.blood_v[i];
+    set3(w.rhs, i, b);
+  }
+}
+
+// eliminate the known sheath increments and solve the free block by banded Cholesky
+void solve_positions(StepCtx& c) noexcept {
+  using detail::kBand;
+  Workspace& w = c.w;
+  const int ndof = 3 * c.n;
+  const int kdof = 3 * c.k;
+  const BandView a{w.band.data(), ndof, kBand};
+  for (int r = kdof; r < std::min(ndof, kdof + kBand); ++r) {
+    for (int col = std::max(0, r - kBand); col < kdof; ++col) w.rhs[r] -= a.at(r, col) * w.dx[col];
+  }
+  if (kdof >= ndof) return;
+  const BandView af{w.band.data() + static_cast<std::size_t>(kdof) * (kBand + 1), ndof - kdof,
+                    kBand};
+  c.ok = band_cholesky(af);
+  if (!c.ok) return;
+  band_solve(af, w.rhs.data() + kdof);
+  for (int r = kdof; r < ndof; ++r) w.dx[r] = w.rhs[r];
+}
+
+// update positions and velocities. The sheath's force on the rod follows from the momentum
+// balance of the whole rod, since internal forces cancel: reaction = sum_i m (v_i^{n+1} -
+// v_i^n)/dt - sum_i f_ext,i (as the implicit step applied them), split by the force's origin
+void integrate_positions(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  State& s = c.s;
+  const double dt = c.dt;
+  const Vec3& d = m.spec.access.direction;
+  double fp_coll = 0.0, fp_fric = 0.0, fp_blood = 0.0, fp_visc = 0.0, fp_inert = 0.0;
+  for (int i = 0; i < c.n; ++i) {
+    const Vec3 dxi = get3(w.dx, i);
+    const Vec3 v_new = dxi / dt;
+    Vec3 inert = m.mass[i] * (v_new - s.v[i]) / dt - s.f_applied[i] -
+                 Vec3(0.0, 0.0, -m.spec.gravity * m.mass[i]);
+    if (i >= c.k) {
+      inert += m.spec.mass_damping * m.mass[i] * v_new;
+      fp_visc += d.dot(w.viscous_c[i] * (v_new - w.blood_v[i]));
+      if (m.spec.apply_flow_forces) fp_blood -= w.blood_f[i] * d.dot(w.blood_dir[i]);
+      if (w.contact_k[i] > 0.0) {
+        const Vec3& nn = w.contact_n[i];
+        const double vn = nn.dot(v_new);
+        const Vec3 f_c = w.contact_f0[i] * nn - (w.contact_k[i] * dt + w.contact_d[i]) * vn * nn;
+        fp_coll -= d.dot(f_c);
+        fp_fric += d.dot(w.friction_c[i] * (v_new - vn * nn));
+      }
+    }
+    fp_inert += d.dot(inert);
+    s.x[i] += dxi;
+    s.v[i] = v_new;
+  }
+  c.rep.fp_collision = fp_coll;
+  c.rep.fp_friction = fp_fric;
+  c.rep.fp_blood = fp_blood;
+  c.rep.fp_viscous = fp_visc;
+  c.rep.fp_inertial = fp_inert;
+  c.rep.f_proximal = fp_coll + fp_fric + fp_blood + fp_visc + fp_inert;
+}
+
+// time-parallel transport of every edge's reference director to its new tangent, then the
+// reference twist between neighbouring edges (Bergou et al. 2010, docs/physics.md §1)
+void transport_frames(StepCtx& c) noexcept {
+  Workspace& w = c.w;
+  State& s = c.s;
+  const int ne = c.n - 1;
+  const Vec3& d = c.m.spec.access.direction;
+  for (int e = 0; e < ne; ++e) {
+    const Vec3 dv = s.x[e + 1] - s.x[e];
+    const double l = dv.norm();
+    const Vec3 t = l > 0.0 ? Vec3(dv / l) : d;
+    Vec3 a = transport(w.tangent[e], t, s.ref_dir[e]);
+    a -= a.dot(t) * t;  // keep it exactly orthogonal and unit
+    const double na = a.norm();
+    s.ref_dir[e] = na > 1e-12 ? Vec3(a / na) : any_orthogonal(t);
+    w.tangent[e] = t;
+  }
+  w.ref_twist[0] = 0.0;
+  for (int i = 1; i < ne; ++i) {
+    const Vec3 pa = transport(w.tangent[i - 1], w.tangent[i], s.ref_dir[i - 1]);
+    w.ref_twist[i] = std::atan2(pa.cross(s.ref_dir[i]).dot(w.tangent[i]), pa.dot(s.ref_dir[i]));
+  }
+}
+
+// twist: edge angles, implicit in the twist stiffness, the rotational friction and the rest-
+// curvature coupling (tridiagonal); edges [0, k-1) lie in the sheath and turn with the hand
+void solve_twist(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  State& s = c.s;
+  const double dt = c.dt;
+  const int n = c.n;
+  const int ne = n - 1;
+  const int ke = c.k - 1;
+  const double beta = m.spec.stiffness_damping;
+  for (int e = 0; e < ne; ++e) w.dphi[e] = (e < ke) ? c.in.rotation - s.twist[e] : 0.0;
+  const int nf = ne - ke;
+  for (int f = 0; f < nf; ++f) {
+    const int e = ke + f;
+    const double jm = m.edge_inertia[e];
+    // rotational friction torque coefficient r^2 c_f of the contact nodes at each end
+    const double cf = 0.5 * (m.radius[e] * m.radius[e] * w.friction_c[e] +
+                             m.radius[e + 1] * m.radius[e + 1] * w.friction_c[e + 1]);
+    double diag = jm / (dt * dt) + (m.spec.mass_damping * jm + cf) / dt;
+    double tau = jm * s.twist_rate[e] / dt;
+    if (e > 0) {
+      // twist at node e: m_e = phi_e - phi_{e-1} + reference twist
+      const double kt = m.node_gj[e];
+      diag += kt * (1.0 + beta / dt);
+      tau -= kt * (s.twist[e] - s.twist[e - 1] + w.ref_twist[e]);
+      if (e - 1 < ke) tau += kt * (1.0 + beta / dt) * w.dphi[e - 1];
+    }
+    if (e + 1 < ne) {
+      const double kt = m.node_gj[e + 1];
+      diag += kt * (1.0 + beta / dt);
+      tau += kt * (s.twist[e + 1] - s.twist[e] + w.ref_twist[e + 1]);
+    }
+    w.tdiag[f] = diag;
+    w.tsub[f] = e + 1 < ne ? -m.node_gj[e + 1] * (1.0 + beta / dt) : 0.0;
+    w.trhs[f] = tau;
+  }
+  // rest curvature turns with the material frame: generalized force w c . (T x c_rest) on the
+  // mean angle of the joint's two edges, half to each, with its Gauss-Newton stiffness
+  double q_sheath = 0.0;  // [N m] that force on the hand's edge
+  if (m.shaped && c.k < n) {
+    for (int j = -1; j < n - 1; ++j) {
+      if (j >= 0 && j < c.k) j = c.k;
+      if (j >= n - 1) break;
+      const Joint jt = make_joint(c, j);
+      Vec3 t_in, t_out;
+      joint_tangents(c, j, s.x, t_in, t_out);
+      const Vec3 rest = joint_rest_vector(c, jt, j, t_in, t_out);
+      if (rest.squaredNorm() == 0.0) continue;
+      const Vec3 tb = (t_in + t_out).normalized();
+      const Vec3 cv = joint_curvature(jt, s.x);
+      const double qj = jt.weight * cv.dot(tb.cross(rest));
+      const double hj = 0.25 * jt.weight * std::max(0.0, cv.dot(rest));
+      const int ea = jt.edge_in, eb = jt.edge_out;
+      for (const int e : {ea, eb}) {
+        if (e < ke) {
+          q_sheath += 0.5 * qj;
+          continue;
+        }
+        w.trhs[e - ke] += 0.5 * qj;
+        w.tdiag[e - ke] += hj;
+      }
+      if (ea >= ke) {
+        w.tsub[ea - ke] += hj;  // tsub holds A(f, f+1)
+      } else if (eb >= ke) {
+        w.trhs[eb - ke] -= hj * w.dphi[ea];
+      }
+    }
+  }
+  c.ok = c.ok &&
+         tridiag_solve(std::span<double>(w.tdiag.data(), nf), std::span<double>(w.tsub.data(), nf),
+                       std::span<double>(w.trhs.data(), nf));
+  for (int f = 0; f < nf; ++f) w.dphi[ke + f] = w.trhs[f];
+  for (int e = 0; e < ne; ++e) {
+    s.twist[e] += w.dphi[e];
+    s.twist_rate[e] = w.dphi[e] / dt;
+  }
+  if (ke >= 1 && ke < ne) {
+    const double kt = m.node_gj[ke];
+    const double tw = s.twist[ke] - s.twist[ke - 1] + w.ref_twist[ke];
+    c.rep.torque_proximal =
+        -kt * tw - kt * beta * (s.twist_rate[ke] - s.twist_rate[ke - 1]) - q_sheath;
+  }
+}
+
+// report the forces the implicit step applied (end-of-step values of eq. 1, 3, 8, 10)
+void report_forces(StepCtx& c) noexcept {
+  const Model& m = c.m;
+  Workspace& w = c.w;
+  State& s = c.s;
+  const int n = c.n;
+  const int ne = n - 1;
+  const double dt = c.dt;
+  const ForceParams& fp = m.spec.forces;
+  StepReport& rep = c.rep;
+  for (int i = 0; i < n; ++i) {
+    NodeContact& nc = s.contact[i];
+    nc = NodeContact{};
+    s.deformation[i] = 0.0;
+    if (i < c.k || w.contact_k[i] <= 0.0) continue;
+    const Vec3& nn = w.contact_n[i];
+    const double into_wall = -nn.dot(s.v[i]) * dt;
+    const double dX = m.radius[i] - w.samples[i].clearance + into_wall;
+    // eq. (1) as the implicit step applied it: the start-of-step spring (from the kernel, in
+    // calc_wall_forces) plus its linear increment and the damper on the deformation rate
+    const double fc = std::max(
+        0.0, w.contact_f0[i] + w.contact_k[i] * into_wall + w.contact_d[i] * into_wall / dt);
+    const Vec3 v_t = s.v[i] - s.v[i].dot(nn) * nn;
+    const double omega =
+        0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(ne - 1, i)]);
+    const double r = m.radius[i];
+    const double speed = std::sqrt(v_t.squaredNorm() + (r * omega) * (r * omega));
+    const double ff = w.friction_c[i] * speed;
+    nc.deformation = dX;
+    nc.normal_force = fc;
+    nc.friction_force = ff;
+    nc.n_wall = nn;
+    s.deformation[i] = dX;
+    rep.f_collision += fc;
+    rep.f_friction += ff;
+    rep.max_deformation = std::max(rep.max_deformation, dX);
+    ++rep.contacts;
+  }
+  for (int i = c.kq; i < n; ++i) {
+    rep.f_blood += w.blood_f[i];
+    if (w.viscous_c[i] > 0.0) {
+      const double vrel = (s.v[i] - w.blood_v[i]).norm();
+      rep.f_viscous +=
+          calc_viscous_force(fp.viscous.stokes_k, fp.blood.viscosity, vrel, w.immersed[i]);
+    }
+  }
+  rep.f_sum = rep.f_collision + rep.f_friction + rep.f_blood + rep.f_viscous;
+  rep.f_fused = calc_fused_force(m.spec.fusion, rep.components());
+  s.t += dt;
+  rep.t = s.t;
+  rep.insertion = c.q;
+  rep.rotation = c.in.rotation;
+  rep.p_tip = s.x[n - 1];
+  // the tip's material frame against the hand's frame carried to the tip by parallel transport
+  // along the rod: the hand's rotation plus the elastic twist of the free length
+  double ref_sum = 0.0;
+  for (int j = 1; j < ne; ++j) ref_sum += w.ref_twist[j];
+  rep.tip_rotation = s.twist[ne - 1] + ref_sum;
+  rep.tip_branch = c.k < n ? w.samples[n - 1].branch_index : -1;
+  s.input = c.in;
+  ++s.n_steps;
+}
+
+// never let a non-finite state out: zero the forces, flag it, restart straight in the sheath
+void guard_non_finite(StepCtx& c) noexcept {
+  State& s = c.s;
+  const int n = c.n;
+  const StepReport& rep = c.rep;
+  const double check = rep.f_sum + rep.f_proximal + rep.torque_proximal + rep.p_tip.sum() +
+                       s.x[n / 2].sum() + s.twist[n - 2] + rep.tip_rotation;
+  if (c.ok && std::isfinite(check)) return;
+  const double t = s.t;
+  place_in_sheath(c.m, s, c.q, c.in.rotation);
+  s.t = t;
+  StepReport z;
+  z.t = t;
+  z.insertion = c.q;
+  z.rotation = c.in.rotation;
+  z.p_tip = s.x[n - 1];
+  z.tip_rotation = c.in.rotation;
+  z.events = rep.events | kEventNonFinite;
+  c.rep = z;
+  ++s.n_faults;
 }
 
 }  // namespace
@@ -68,325 +715,21 @@ double calc_node_wall_stiffness(const Model& m, double wall_thickness,
 }
 
 void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noexcept {
-  using detail::kBand;
-  const int n = m.n_nodes;
-  const double dt = m.spec.dt;
-  const double h = m.h;
-  const double r_inst = m.spec.instrument.radius;
-  const Vec3& p_access = m.spec.access.point;
-  const Vec3& d_access = m.spec.access.direction;
-  const ForceParams& fp = m.spec.forces;
-  StepReport rep;
-
-  // accept the input, or keep the last one when it is not finite or out of range
-  DeviceInput in = input;
-  const double q_max = (n - 3) * h;
-  if (!std::isfinite(in.insertion) || !std::isfinite(in.rotation) || in.insertion < 0.0 ||
-      in.insertion > q_max) {
-    rep.events |= kEventInputRejected;
-    in = s.input;
-  }
-  const double q = in.insertion;
-  const int k = detail::first_free_node(m, q);
-
-  // prescribed motion of the nodes in the sheath
-  for (int i = 0; i < n; ++i) {
-    Vec3 dxi = Vec3::Zero();
-    if (i < k) dxi = p_access + (q - detail::material_from_tip(m, i)) * d_access - s.x[i];
-    w.dx[3 * i] = dxi.x();
-    w.dx[3 * i + 1] = dxi.y();
-    w.dx[3 * i + 2] = dxi.z();
-  }
-
-  // immersed length of each node's cell [u - h/2, u + h/2] (material coordinate from the tip)
-  const double length = (n - 1) * h;
-  for (int i = 0; i < n; ++i) {
-    const double u = detail::material_from_tip(m, i);
-    const double lo = std::max(0.0, u - 0.5 * h);
-    const double hi = std::min(std::min(length, u + 0.5 * h), q);
-    w.immersed[i] = std::max(0.0, hi - lo);
-  }
-
-  // ask the lumen about every node that is (partly) inside the body: one call for all
-  const int kq = std::max(0, k - 1);
-  m.spec.lumen->query_batch(std::span<const Vec3>(s.x.data() + kq, n - kq),
-                            std::span<LumenSample>(w.samples.data() + kq, n - kq),
-                            std::span<std::int32_t>(s.hints.data() + kq, n - kq));
-
-  // explicit forces at the start of the step: applied, gravity, contact springs, blood flow
-  const Vec3 g(0.0, 0.0, -m.spec.gravity * m.node_mass);
-  for (int i = 0; i < n; ++i) {
-    w.f[i] = s.f_applied[i] + g;
-    w.contact_k[i] = 0.0;
-    w.contact_d[i] = 0.0;
-    w.contact_f0[i] = 0.0;
-    w.friction_c[i] = 0.0;
-    w.viscous_c[i] = 0.0;
-    w.blood_v[i].setZero();
-    w.blood_f[i] = 0.0;
-  }
-  for (int i = k; i < n; ++i) {
-    // collision, paper eq. (1)-(2): K = E S / X up to max_deformation, stiff beyond
-    const LumenSample& ls = w.samples[i];
-    const double dX = r_inst - ls.clearance;
-    if (!(dX > 0.0)) continue;
-    // one paper element covers the rod length 2r whose footprint is S = pi r^2: a node of
-    // length l_c carries K l_c / (2r), so the wall's stiffness per length does not depend on
-    // the discretization (docs/physics.md §3)
-    const double l_c = (i == n - 1) ? 0.5 * h : h;
-    const double k_wall = calc_node_wall_stiffness(m, ls.wall_thickness, l_c);
-    double f_spring = 0.0;
-    double kc = 0.0;
-    if (dX <= fp.collision.max_deformation) {
-      f_spring = k_wall * dX;
-      kc = k_wall;
-    } else {
-      const double k_stiff = fp.collision.stiff_wall_stiffness * l_c;
-      f_spring =
-          k_wall * fp.collision.max_deformation + k_stiff * (dX - fp.collision.max_deformation);
-      kc = k_stiff;
-      rep.events |= kEventExcessiveDeformation;
-    }
-    w.contact_n[i] = ls.n_wall;
-    w.contact_k[i] = kc;
-    w.contact_d[i] = fp.collision.damping_ratio * 2.0 * std::sqrt(kc * m.node_mass);
-    w.contact_f0[i] = f_spring;
-    w.f[i] += f_spring * ls.n_wall;
-
-    // friction, paper eq. (3): mu F_c against the sliding of the rod surface (axial, lateral
-    // and rotational), regularized to a viscous law below stick_velocity
-    const Vec3 v_t = s.v[i] - s.v[i].dot(ls.n_wall) * ls.n_wall;
-    const double omega =
-        0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(n - 2, i)]);
-    const double speed2 = v_t.squaredNorm() + (r_inst * omega) * (r_inst * omega);
-    const double v0 = fp.friction.stick_velocity;
-    w.friction_c[i] = fp.friction.mu * f_spring / std::sqrt(speed2 + v0 * v0);
-  }
-  for (int i = kq; i < n; ++i) {
-    // blood flow (paper eq. 5-9) and viscous drag (eq. 10-11) on the immersed cell
-    const double l = w.immersed[i];
-    if (l <= 0.0) continue;
-    const LumenSample& ls = w.samples[i];
-    const double qf = std::abs(ls.flow_along_tangent);
-    const Vec3 dir = ls.flow_along_tangent >= 0.0 ? ls.tangent : Vec3(-ls.tangent);
-    const double fb = calc_blood_force(fp.blood.viscosity, l, ls.radius, qf, m.contact_area);
-    w.blood_f[i] = fb;
-    w.blood_dir[i] = dir;
-    w.blood_v[i] = calc_mean_blood_velocity(qf, ls.radius, r_inst) * dir;
-    w.viscous_c[i] = fp.viscous.stokes_k * fp.blood.viscosity * l;
-    if (m.spec.apply_flow_forces && i >= k) w.f[i] += fb * dir;
-  }
-
-  // elastic forces: stretching springs EA/h and quadratic bending EI/(2h^3)|x_{i-1}-2x_i+x_{i+1}|^2
-  const double ks = m.stretch_stiffness;
-  const double kb = m.bend_stiffness / (h * h * h);
-  // only elements that touch a free node matter: edges from node k-2, stencils centred from k-1
-  const int n0 = std::max(0, k - 2);
-  for (int e = n0; e + 1 < n; ++e) {
-    const Vec3 dv = s.x[e + 1] - s.x[e];
-    const double l = dv.norm();
-    const Vec3 t = dv / l;
-    const Vec3 fs = ks * (l - h) * t;
-    w.f[e] += fs;
-    w.f[e + 1] -= fs;
-  }
-  for (int i = n0 + 1; i + 1 < n; ++i) {
-    const Vec3 b = s.x[i - 1] - 2.0 * s.x[i] + s.x[i + 1];
-    w.f[i - 1] -= kb * b;
-    w.f[i] += 2.0 * kb * b;
-    w.f[i + 1] -= kb * b;
-  }
-
-  // assemble (M/dt^2 + C/dt + K) dx = M v/dt + f for the rows from node n0 on
-  const int ndof = 3 * n;
-  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(3 * n0) * (kBand + 1), w.band.end(), 0.0);
-  const detail::BandView a{w.band.data(), ndof, kBand};
-  const double m_dt2 = m.node_mass / (dt * dt);
-  const double c_mass = m.spec.mass_damping * m.node_mass;
-  for (int i = n0; i < n; ++i) {
-    detail::add_diag_scalar(a, i, m_dt2);
-    if (i < k) continue;
-    detail::add_diag_scalar(a, i, (c_mass + w.viscous_c[i]) / dt);
-    if (w.contact_k[i] > 0.0) {
-      const Vec3& nn = w.contact_n[i];
-      const Mat3 nnt = nn * nn.transpose();
-      const Mat3 blk = (w.contact_k[i] + w.contact_d[i] / dt) * nnt +
-                       (w.friction_c[i] / dt) * (Mat3::Identity() - nnt);
-      detail::add_diag_block(a, i, blk);
-    }
-  }
-  for (int e = n0; e + 1 < n; ++e) {
-    const Vec3 dv = s.x[e + 1] - s.x[e];
-    const double l = dv.norm();
-    const Vec3 t = dv / l;
-    const Mat3 tt = t * t.transpose();
-    // geometric stiffness only when stretched, so the matrix stays positive definite
-    const Mat3 hs = ks * (tt + std::max(0.0, 1.0 - h / l) * (Mat3::Identity() - tt));
-    detail::add_diag_block(a, e, hs);
-    detail::add_diag_block(a, e + 1, hs);
-    detail::add_offdiag_block(a, e + 1, e, -hs);
-  }
-  const double kbd = kb * (1.0 + m.spec.stiffness_damping / dt);
-  static constexpr double kStencil[3] = {1.0, -2.0, 1.0};
-  for (int i = n0 + 1; i + 1 < n; ++i) {
-    for (int p = 0; p < 3; ++p) {
-      for (int c = 0; c <= p; ++c) {
-        const double v = kbd * kStencil[p] * kStencil[c];
-        for (int r = 0; r < 3; ++r) a.at(3 * (i - 1 + p) + r, 3 * (i - 1 + c) + r) += v;
-      }
-    }
-  }
-  for (int i = k; i < n; ++i) {
-    const Vec3 b = m.node_mass * s.v[i] / dt + w.f[i] + w.viscous_c[i] * w.blood_v[i];
-    w.rhs[3 * i] = b.x();
-    w.rhs[3 * i + 1] = b.y();
-    w.rhs[3 * i + 2] = b.z();
-  }
-
-  const int kdof = 3 * k;
-  // move the known sheath increments to the free rows' right-hand side
-  for (int r = kdof; r < std::min(ndof, kdof + kBand); ++r) {
-    for (int c = std::max(0, r - kBand); c < kdof; ++c) w.rhs[r] -= a.at(r, c) * w.dx[c];
-  }
-
-  // solve the free block
-  bool ok = true;
-  if (kdof < ndof) {
-    const detail::BandView af{w.band.data() + static_cast<std::size_t>(kdof) * (kBand + 1),
-                              ndof - kdof, kBand};
-    ok = detail::band_cholesky(af);
-    if (ok) {
-      detail::band_solve(af, w.rhs.data() + kdof);
-      for (int r = kdof; r < ndof; ++r) w.dx[r] = w.rhs[r];
-    }
-  }
-  // update positions and velocities. The constraint force on the sheath nodes follows from the
-  // momentum balance of the whole rod, since internal forces cancel:
-  // reaction = sum_i m (v_i^{n+1} - v_i^n)/dt - sum_i f_ext,i (as applied by the implicit step)
-  Vec3 reaction = Vec3::Zero();
-  for (int i = 0; i < n; ++i) {
-    const Vec3 dxi(w.dx[3 * i], w.dx[3 * i + 1], w.dx[3 * i + 2]);
-    const Vec3 v_new = dxi / dt;
-    Vec3 f_ext = s.f_applied[i] + g;
-    if (i >= k) {
-      f_ext += w.contact_f0[i] * w.contact_n[i] - (c_mass + w.viscous_c[i]) * v_new +
-               w.viscous_c[i] * w.blood_v[i];
-      if (m.spec.apply_flow_forces) f_ext += w.blood_f[i] * w.blood_dir[i];
-      if (w.contact_k[i] > 0.0) {
-        const Vec3& nn = w.contact_n[i];
-        const double vn = nn.dot(v_new);
-        f_ext -=
-            (w.contact_k[i] * dt + w.contact_d[i]) * vn * nn + w.friction_c[i] * (v_new - vn * nn);
-      }
-    }
-    reaction += m.node_mass * (v_new - s.v[i]) / dt - f_ext;
-    s.x[i] += dxi;
-    s.v[i] = v_new;
-  }
-
-  // torsion: edges e in [0, n-1) with angle phi_e; edges [0, k-1) lie in the sheath
-  const int ne = n - 1;
-  const int ke = k - 1;
-  const double kt = m.twist_stiffness / h;
-  const double ktd = kt * (1.0 + m.spec.stiffness_damping / dt);
-  const double jm = m.node_inertia;
-  for (int e = 0; e < ne; ++e) w.dphi[e] = (e < ke) ? in.rotation - s.twist[e] : 0.0;
-  {
-    const int nf = ne - ke;
-    for (int f = 0; f < nf; ++f) {
-      const int e = ke + f;
-      // rotational friction torque coefficient r^2 c_f of the contact nodes at each end
-      const double cf = 0.5 * r_inst * r_inst * (w.friction_c[e] + w.friction_c[e + 1]);
-      double diag = jm / (dt * dt) + (m.spec.mass_damping * jm + cf) / dt;
-      double tau = jm * s.twist_rate[e] / dt;
-      if (e > 0) {
-        diag += ktd;
-        tau -= kt * (s.twist[e] - s.twist[e - 1]);
-      }
-      if (e + 1 < ne) {
-        diag += ktd;
-        tau -= kt * (s.twist[e] - s.twist[e + 1]);
-      }
-      if (e - 1 >= 0 && e - 1 < ke) tau += ktd * w.dphi[e - 1];
-      w.tdiag[f] = diag;
-      w.tsub[f] = -ktd;
-      w.trhs[f] = tau;
-    }
-    ok = ok && detail::tridiag_solve(std::span<double>(w.tdiag.data(), nf),
-                                     std::span<double>(w.tsub.data(), nf),
-                                     std::span<double>(w.trhs.data(), nf));
-    for (int f = 0; f < nf; ++f) w.dphi[ke + f] = w.trhs[f];
-  }
-  for (int e = 0; e < ne; ++e) {
-    s.twist[e] += w.dphi[e];
-    s.twist_rate[e] = w.dphi[e] / dt;
-  }
-  if (ke >= 1 && ke < ne) {
-    rep.torque_proximal = kt * (s.twist[ke - 1] - s.twist[ke]) +
-                          kt * m.spec.stiffness_damping * (s.twist_rate[ke - 1] - s.twist_rate[ke]);
-  }
-
-  // report the forces the implicit step applied (end-of-step values of eq. 1, 3, 10)
-  for (int i = 0; i < n; ++i) {
-    NodeContact& nc = s.contact[i];
-    nc = NodeContact{};
-    s.deformation[i] = 0.0;
-    if (i < k || w.contact_k[i] <= 0.0) continue;
-    const Vec3& nn = w.contact_n[i];
-    const Vec3 dxi = s.v[i] * dt;
-    const double into_wall = -nn.dot(dxi);
-    const double fc = std::max(
-        0.0, w.contact_f0[i] + w.contact_k[i] * into_wall + w.contact_d[i] * into_wall / dt);
-    const Vec3 v_t = s.v[i] - s.v[i].dot(nn) * nn;
-    const double omega =
-        0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(ne - 1, i)]);
-    const double speed = std::sqrt(v_t.squaredNorm() + (r_inst * omega) * (r_inst * omega));
-    const double ff = w.friction_c[i] * speed;
-    nc.deformation = r_inst - w.samples[i].clearance + into_wall;
-    nc.normal_force = fc;
-    nc.friction_force = ff;
-    nc.n_wall = nn;
-    s.deformation[i] = nc.deformation;
-    rep.f_collision += fc;
-    rep.f_friction += ff;
-    rep.max_deformation = std::max(rep.max_deformation, nc.deformation);
-    ++rep.contacts;
-  }
-  for (int i = kq; i < n; ++i) {
-    rep.f_blood += w.blood_f[i];
-    if (w.viscous_c[i] > 0.0) {
-      const Vec3 vrel = s.v[i] - w.blood_v[i];
-      rep.f_viscous += w.viscous_c[i] * vrel.norm();
-    }
-  }
-  rep.f_proximal = reaction.dot(d_access);
-  rep.f_sum = rep.f_collision + rep.f_friction + rep.f_blood + rep.f_viscous;
-  rep.f_fused = calc_fused_force(m.spec.fusion, rep.components());
-  s.t += dt;
-  rep.t = s.t;
-  rep.insertion = q;
-  rep.rotation = in.rotation;
-  rep.p_tip = s.x[n - 1];
-  s.input = in;
-  ++s.n_steps;
-
-  // never let a non-finite state out: zero the forces, flag it, restart straight in the sheath
-  const double check = rep.f_sum + rep.f_proximal + rep.torque_proximal + rep.p_tip.sum() +
-                       s.x[n / 2].sum() + s.twist[ne - 1];
-  if (!ok || !std::isfinite(check)) {
-    const double t = s.t;
-    detail::place_in_sheath(m, s, q, in.rotation);
-    s.t = t;
-    StepReport z;
-    z.t = t;
-    z.insertion = q;
-    z.rotation = in.rotation;
-    z.p_tip = s.x[n - 1];
-    z.events = rep.events | kEventNonFinite;
-    rep = z;
-    ++s.n_faults;
-  }
-  s.report = rep;
+  detail::StepCtx c(m, s, w);
+  detail::accept_input(c, input);
+  detail::place_sheath(c);
+  detail::query_lumen(c);
+  detail::calc_wall_forces(c);
+  detail::calc_flow_forces(c);
+  detail::calc_elastic_forces(c);
+  detail::assemble_system(c);
+  detail::solve_positions(c);
+  detail::integrate_positions(c);
+  detail::transport_frames(c);
+  detail::solve_twist(c);
+  detail::report_forces(c);
+  detail::guard_non_finite(c);
+  s.report = c.rep;
 }
 
 void feed_to(const Model& m, State& s, Workspace& w, const DeviceInput& target, double duration) {

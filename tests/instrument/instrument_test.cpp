@@ -47,14 +47,18 @@ TEST(InstrumentPresets, PaperRadiiAndClinicalSizes) {
 
 TEST(InstrumentPresets, EveryPresetIsValidWithDefaultDiscretization) {
   const auto names = instrument_preset_names();
-  EXPECT_EQ(names.size(), 4u);
+  EXPECT_EQ(names.size(), 15u);
   for (const auto& n : names) {
     const InstrumentParams p = instrument_preset(n);
     EXPECT_EQ(p.name, n);
-    EXPECT_DOUBLE_EQ(p.length, 0.3);
     EXPECT_EQ(p.n_nodes, 200);
     EXPECT_NO_THROW(validate(p)) << n;
+    EXPECT_NO_THROW((void)p.node_arc_lengths()) << n;
     EXPECT_GT(p.bending_stiffness(), 0.0);
+    // the uniform presets keep their 0.3 m default; the real devices have their own length
+    if (p.sections.empty()) {
+      EXPECT_DOUBLE_EQ(p.length, 0.3) << n;
+    }
   }
 }
 
@@ -121,6 +125,72 @@ TEST(InstrumentValidate, BadFieldsThrowNamingFieldValueAndRule) {
   p = ok;
   p.n_nodes = 2;
   expect_invalid(p, "n_nodes", "2");
+}
+
+TEST(InstrumentSections, ShapedPresetsCarryTheirTipAngle) {
+  // the integral of the rest curvature over the distal shaped part is the preset's angle
+  const InstrumentParams a = instrument_preset("guidewire-035-angled");
+  EXPECT_NEAR(a.rest_turn(0.0, 0.03, 3000), 45.0 * kPi / 180.0, 1e-3);
+  const InstrumentParams j = instrument_preset("guidewire-035-j");
+  EXPECT_NEAR(j.rest_turn(0.0, 0.06, 60000), kPi, 1e-3);
+  EXPECT_NEAR(j.rest_kappa(0.001), 1.0 / 0.003, 1e-9);
+  // 0.035" outer diameter and a soft distal part on a stiff shaft
+  EXPECT_NEAR(2.0 * a.at(0.0).radius, 0.889e-3, 1e-6);
+  EXPECT_LT(a.at(0.0).ei * 10.0, a.at(0.5).ei);
+}
+
+TEST(InstrumentSections, TransitionBlendsStiffnessLinearly) {
+  InstrumentParams p;
+  p.length = 1.0;
+  Section soft;
+  soft.length = 0.1;
+  soft.radius = 1e-3;
+  soft.young_modulus = 1e9;
+  soft.transition = 0.02;
+  Section stiff = soft;
+  stiff.young_modulus = 3e9;
+  stiff.transition = 0.0;
+  p.sections = {soft, stiff};
+  const double ei1 = p.at(0.0).ei;
+  EXPECT_NEAR(p.at(0.05).ei, ei1, 1e-12);
+  EXPECT_NEAR(p.at(0.1).ei, 2.0 * ei1, 1e-9 * ei1);  // half way through the blend
+  EXPECT_NEAR(p.at(0.105).ei, 2.5 * ei1, 1e-9 * ei1);
+  EXPECT_NEAR(p.at(0.5).ei, 3.0 * ei1, 1e-9 * ei1);
+}
+
+TEST(InstrumentSections, GradedNodesAreFineAtTheTipAndFillTheLength) {
+  InstrumentParams p = instrument_preset("guidewire-035");
+  p.length = 1.5;
+  p.n_nodes = 200;
+  p.fine_spacing = 1e-3;
+  p.fine_length = 0.05;
+  const auto u = p.node_arc_lengths();
+  ASSERT_EQ(u.size(), 200u);
+  EXPECT_DOUBLE_EQ(u.front(), 1.5);
+  EXPECT_DOUBLE_EQ(u.back(), 0.0);
+  for (std::size_t i = 0; i + 1 < u.size(); ++i) {
+    const double h = u[i] - u[i + 1];
+    EXPECT_GT(h, 0.0);
+    if (u[i] <= 0.05 + 1e-12) {
+      EXPECT_LE(h, 1e-3 + 1e-12) << i;
+    }
+  }
+  p.n_nodes = 40;  // fewer than the fine part needs: a clear error
+  EXPECT_THROW((void)p.node_arc_lengths(), std::invalid_argument);
+}
+
+TEST(InstrumentSections, BadSectionsNameTheField) {
+  InstrumentParams p;
+  Section c;
+  c.length = -1.0;
+  p.sections = {c};
+  try {
+    validate(p);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("instrument.sections[0].length"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -102,6 +102,41 @@ TEST(Scenario, ResolvedJsonLoadsToTheSameSpec) {
   EXPECT_EQ(b.json, a.json);
 }
 
+TEST(Scenario, SectionedInstrumentsLoadAndRoundTrip) {
+  // a shaped preset on an old scenario: its sections are written out and load back the same
+  TempDir dir;
+  const Scenario a = load_scenario("aortic-arch", {"instrument.preset=guidewire-035-angled"});
+  ASSERT_EQ(a.spec.instrument.sections.size(), 2u);
+  EXPECT_EQ(a.spec.instrument.sections[0].shape, RestShape::kAngled);
+  EXPECT_DOUBLE_EQ(a.spec.instrument.length, 0.9);  // the scenario's length, the preset's tip
+  EXPECT_DOUBLE_EQ(a.spec.instrument.fine_spacing, 1e-3);
+  const Scenario b = load_scenario(write_file(dir.file("arch.json"), a.json.dump(2)));
+  EXPECT_EQ(b.json, a.json);
+  EXPECT_EQ(b.spec.instrument.sections[0].angle, a.spec.instrument.sections[0].angle);
+  // sections given in the file, with a curvature profile
+  const Scenario c = load_scenario(
+      "bend", {"instrument={\"sections\": [{\"length_m\": 0.02, \"shape\": \"profile\", "
+               "\"profile\": [[0, 10], [0.01, 0]]}, {\"young_modulus_pa\": 1e9}]}"});
+  ASSERT_EQ(c.spec.instrument.sections.size(), 2u);
+  EXPECT_DOUBLE_EQ(c.spec.instrument.rest_kappa(0.005), 5.0);
+  EXPECT_NO_THROW(build_model(c.spec));
+}
+
+TEST(Scenario, BadSectionsNameTheKey) {
+  auto err = [](std::string o) { return error_of([&] { load_scenario("bend", {o}); }); };
+  EXPECT_EQ(err("instrument={\"sections\": [{\"shape\": \"hook\"}]}"),
+            "bend.json: instrument.sections[0].shape = \"hook\" is not one of straight, angled, j, "
+            "profile");
+  EXPECT_EQ(err("instrument={\"sections\": [{\"length_m\": -1}]}"),
+            "bend.json: instrument.sections[0].length_m = -1 must be > 0");
+  EXPECT_EQ(
+      err("instrument={\"sections\": [{\"shape\": \"profile\", \"profile\": [[0, 1], [0, 2]]}]}"),
+      "bend.json: instrument.sections[0].profile[1][0] = 0 must be > the previous s");
+  EXPECT_EQ(err("instrument={\"preset\": \"guidewire-035-j\", \"radius_m\": 0.001}"),
+            "bend.json: instrument.radius_m cannot be set on a sectioned instrument; set it on "
+            "instrument.sections[i]");
+}
+
 TEST(Scenario, SetOverridesReachTheModelSpec) {
   const Scenario sc = load_scenario(
       "bend", {"forces.friction.mu=0.25", "sim.dt_s=5e-4", "instrument.preset=paper-guidewire",

@@ -47,7 +47,8 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 TEST(TraceHeader, IsTheDesignColumns) {
   EXPECT_STREQ(trace_header(),
                "t,insertion,rotation,tip_x,tip_y,tip_z,f_collision,f_friction,f_blood,"
-               "f_viscous,f_sum,f_fused,f_proximal,torque_proximal,contacts");
+               "f_viscous,f_sum,f_fused,f_proximal,torque_proximal,contacts,tip_rotation,"
+               "tip_branch");
 }
 
 TEST(TraceCsv, RoundTripIsBitExact) {

@@ -47,6 +47,7 @@ TEST(Cantilever, TipDeflectionMatchesFL3Over3EI) {
   hold(m, s, w, 4000);
   const double deflection = s.x.back().y();
   EXPECT_NEAR(deflection, expected, 0.02 * expected)
+      << "relative error " << (deflection - expected) / expected << ", "
       << "F = " << f << " N, EI = " << ei << " N m^2";
   // and it has settled: the proximal reaction carries the load (shear at the clamp = F)
   EXPECT_LT(s.v.back().norm(), 1e-6);

@@ -34,17 +34,33 @@ struct ModelSpec {
 };
 
 /// Immutable, validated model. Build with `build_model`.
+///
+/// Node i sits at rest arc length u[i] from the tip (node 0 proximal, n-1 the tip); edge e joins
+/// nodes e and e+1. The scalar fields are those of the distal section (for a uniform instrument,
+/// of the whole rod); the per-node and per-edge arrays carry the sections and the grading.
 struct Model {
   ModelSpec spec;
   // derived, all SI
   int n_nodes = 0;
-  double h = 0.0;                  ///< [m] rest node spacing
-  double node_mass = 0.0;          ///< [kg]
-  double node_inertia = 0.0;       ///< [kg m^2] polar inertia of one edge about its axis
-  double stretch_stiffness = 0.0;  ///< [N/m] EA/h
-  double bend_stiffness = 0.0;     ///< [N m^2] EI
-  double twist_stiffness = 0.0;    ///< [N m^2] GJ
-  double contact_area = 0.0;       ///< [m^2] S = pi r^2 (paper eq. 2)
+  double h = 0.0;                  ///< [m] smallest rest node spacing (uniform: the spacing)
+  double node_mass = 0.0;          ///< [kg] mass of the tip node
+  double node_inertia = 0.0;       ///< [kg m^2] polar inertia of the tip edge about its axis
+  double stretch_stiffness = 0.0;  ///< [N/m] EA/h of the tip edge
+  double bend_stiffness = 0.0;     ///< [N m^2] EI at the tip
+  double twist_stiffness = 0.0;    ///< [N m^2] GJ at the tip
+  double contact_area = 0.0;       ///< [m^2] S = pi r^2 at the tip (paper eq. 2)
+  bool shaped = false;             ///< some rest curvature is not zero
+
+  std::vector<double> u;             ///< [m] rest arc length of node i from the tip
+  std::vector<double> edge_len;      ///< [m] rest length of edge e
+  std::vector<double> mass;          ///< [kg] node mass
+  std::vector<double> radius;        ///< [m] outer radius at node i
+  std::vector<double> area;          ///< [m^2] contact area S = pi r^2 at node i
+  std::vector<double> ei;            ///< [N m^2] bending stiffness at node i
+  std::vector<double> rest_turn;     ///< [rad] rest turning angle at node i (toward d1)
+  std::vector<double> edge_ea;       ///< [N/m] stretching stiffness EA / l of edge e
+  std::vector<double> edge_inertia;  ///< [kg m^2] polar inertia of edge e
+  std::vector<double> node_gj;       ///< [N m] torsional stiffness GJ / l_i between edges i-1, i
 };
 
 /// Validates `spec` (throws std::invalid_argument naming the field and value) and derives.
@@ -80,6 +96,20 @@ struct StepReport {
   int contacts = 0;              ///< contact elements (nodes) touching the wall
   double max_deformation = 0.0;  ///< [m] largest wall deformation dX this step
   std::uint32_t events = 0;      ///< StepEvent bits
+  // appended fields (the ones above keep their order for the C ABI and the trace)
+  /// [rad] rotation of the tip's material frame about its tangent since the start
+  double tip_rotation = 0.0;
+  /// index of the centerline branch the tip is in (Lumen::centerline().branches), -1 in the
+  /// sheath
+  int tip_branch = -1;
+  /// split of f_proximal by origin [N]: the axial part of what the sheath must supply against
+  /// each force the implicit step applied (docs/physics.md §5); they sum to f_proximal
+  double fp_collision = 0.0;
+  double fp_friction = 0.0;
+  double fp_blood = 0.0;
+  double fp_viscous = 0.0;
+  /// rod inertia, mass damping, gravity and user-applied forces
+  double fp_inertial = 0.0;
   std::array<double, kNumComponents> components() const noexcept {
     return {f_collision, f_friction, f_blood, f_viscous};
   }
@@ -95,12 +125,15 @@ struct NodeContact {
 
 /// Dynamic state: everything that changes per step. Sized by `make_state`.
 struct State {
-  double t = 0.0;                    ///< [s]
-  DeviceInput input;                 ///< last accepted input
-  std::vector<Vec3> x;               ///< [m] node positions, 0 = proximal end, n-1 = tip
-  std::vector<Vec3> v;               ///< [m/s] node velocities
-  std::vector<double> twist;         ///< [rad] edge rotation angle about its axis (n-1 edges)
-  std::vector<double> twist_rate;    ///< [rad/s]
+  double t = 0.0;                  ///< [s]
+  DeviceInput input;               ///< last accepted input
+  std::vector<Vec3> x;             ///< [m] node positions, 0 = proximal end, n-1 = tip
+  std::vector<Vec3> v;             ///< [m/s] node velocities
+  std::vector<double> twist;       ///< [rad] edge rotation angle about its axis (n-1 edges)
+  std::vector<double> twist_rate;  ///< [rad/s]
+  /// reference director a_e of each edge, orthogonal to its tangent, moved by time-parallel
+  /// transport; the material frame is a_e turned by twist[e] about the tangent
+  std::vector<Vec3> ref_dir;
   std::vector<double> deformation;   ///< [m] last wall deformation dX per node (0: no contact)
   std::vector<std::int32_t> hints;   ///< lumen query hints per node
   std::vector<NodeContact> contact;  ///< last step's per-node contact
@@ -130,6 +163,10 @@ struct Workspace {
   std::vector<Vec3> blood_v;              ///< [m/s] mean blood velocity at each node
   std::vector<double> blood_f;            ///< [N] |F_b| of each node
   std::vector<Vec3> blood_dir;            ///< unit flow direction at each node
+  std::vector<Vec3> tangent;              ///< unit edge tangents at the start of the step
+  std::vector<double> ref_twist;          ///< [rad] reference twist at node i (edges i-1, i)
+  std::vector<Vec3> rest_c;               ///< rest curvature vector of node i (world frame)
+  std::vector<double> bend_w;             ///< [N m] bending weight EI / l of node i
 };
 
 /// Soft-wall stiffness of one contact node whose cell has length `cell_length` [m] against a
