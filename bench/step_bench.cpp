@@ -1,5 +1,6 @@
 // One full engine step (dynamics + contact + four forces + fusion) with the instrument in contact,
-// in the `bend` and `aortic-arch` phantoms, for 50-400 nodes. Target (docs/architecture.md §6): <= 50 us
+// in the `bend` and `aortic-arch` phantoms, for 50-400 nodes, and a shaped-tip guidewire in the
+// arch at 200 and 1024 nodes. Target (docs/architecture.md §6): <= 50 us
 // per step for 200 nodes on one core, cost linear in nodes.
 //   build/bin/bench_step --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -60,8 +61,21 @@ void BM_StepAorticArch(benchmark::State& bs) {
   run(bs, s);
 }
 
+// a shaped-tip device (sections, rest curvature, graded nodes, material frame) over the arch:
+// target <= 40 us per step at 200 nodes, <= 250 us at 1024
+void BM_StepAorticArchShapedTip(benchmark::State& bs) {
+  static const af::Phantom ph = af::make_aortic_arch(af::AorticArchParams{});
+  Setup s = make_setup(ph, "guidewire-035-angled", 0.9, static_cast<int>(bs.range(0)), 0.45);
+  run(bs, s);
+}
+
 }  // namespace
 
+BENCHMARK(BM_StepAorticArchShapedTip)
+    ->Arg(200)
+    ->Arg(1024)
+    ->Unit(benchmark::kMicrosecond)
+    ->Complexity(benchmark::oN);
 BENCHMARK(BM_StepBend)
     ->Arg(50)
     ->Arg(100)

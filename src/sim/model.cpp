@@ -128,6 +128,7 @@ State make_state(const Model& m) {
   s.ref_dir.assign(n - 1, any_orthogonal(m.spec.access.direction));
   s.deformation.assign(n, 0.0);
   s.hints.assign(n, -1);
+  s.hints_mid.assign(n - 1, -1);
   s.contact.assign(n, NodeContact{});
   s.f_applied.assign(n, Vec3::Zero());
   detail::place_in_sheath(m, s, 0.0, 0.0);
@@ -162,6 +163,13 @@ Workspace make_workspace(const Model& m) {
   w.ref_twist.assign(n, 0.0);
   w.rest_c.assign(n + 1, Vec3::Zero());
   w.bend_w.assign(n + 1, 0.0);
+  w.mid_x.assign(n - 1, Vec3::Zero());
+  w.samples_mid.resize(n - 1);
+  w.mid_n.assign(n - 1, Vec3::UnitX());
+  w.mid_k.assign(n - 1, 0.0);
+  w.mid_d.assign(n - 1, 0.0);
+  w.mid_f0.assign(n - 1, 0.0);
+  w.mid_cf.assign(n - 1, 0.0);
   return w;
 }
 

@@ -54,6 +54,7 @@ void place_in_sheath(const Model& m, State& s, double insertion, double rotation
   std::fill(s.twist.begin(), s.twist.end(), rotation);
   std::fill(s.twist_rate.begin(), s.twist_rate.end(), 0.0);
   std::fill(s.ref_dir.begin(), s.ref_dir.end(), any_orthogonal(d));
+  std::fill(s.hints_mid.begin(), s.hints_mid.end(), -1);
   s.input = DeviceInput{insertion, rotation};
 }
 
@@ -278,9 +279,60 @@ void query_lumen(StepCtx& c) noexcept {
   c.m.spec.lumen->query_batch(std::span<const Vec3>(c.s.x.data() + kq, cnt),
                               std::span<LumenSample>(c.w.samples.data() + kq, cnt),
                               std::span<std::int32_t>(c.s.hints.data() + kq, cnt));
+  // and the midpoints of the edges between free nodes: their contact elements
+  const int mc = c.n - 1 - c.k;
+  if (mc <= 0) return;
+  for (int e = c.k; e + 1 < c.n; ++e) c.w.mid_x[e] = 0.5 * (c.s.x[e] + c.s.x[e + 1]);
+  c.m.spec.lumen->query_batch(std::span<const Vec3>(c.w.mid_x.data() + c.k, mc),
+                              std::span<LumenSample>(c.w.samples_mid.data() + c.k, mc),
+                              std::span<std::int32_t>(c.s.hints_mid.data() + c.k, mc));
 }
 
-// contact of the free nodes: collision (paper eq. 1-2) and friction (eq. 3), linearized
+// One contact element (paper eq. 1-3) covering rod length `len` [m] of outer radius r with
+// mass `mass` [kg], moving at v with surface spin omega [rad/s]; writes its linearization.
+struct Element {
+  double k = 0.0;   // [N/m] implicit stiffness
+  double d = 0.0;   // [N s/m] damping D
+  double f0 = 0.0;  // [N] spring part at the start of the step
+  double cf = 0.0;  // [N s/m] friction coefficient
+  bool excessive = false;
+};
+
+Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, double len,
+                     double mass, const Vec3& v, double omega) noexcept {
+  Element el;
+  const double dX = r - ls.clearance;
+  if (!(dX > 0.0) || !(len > 0.0)) return el;
+  // one paper element covers the rod length 2r whose footprint is S = pi r^2: an element of
+  // length len carries K len / (2r) (docs/physics.md §3)
+  const double k_wall =
+      calc_wall_stiffness(fp.collision.wall_modulus, kPi * r * r, ls.wall_thickness) * len /
+      (2.0 * r);
+  // spring part of eq. (1) at the start of the step; beyond max_deformation the wall is stiff
+  el.k = k_wall;
+  if (dX <= fp.collision.max_deformation) {
+    el.f0 = calc_collision_force(dX, 0.0, k_wall, 0.0);
+  } else {
+    const double k_stiff = fp.collision.stiff_wall_stiffness * len;
+    el.f0 = calc_collision_force(fp.collision.max_deformation, 0.0, k_wall, 0.0) +
+            calc_collision_force(dX - fp.collision.max_deformation, 0.0, k_stiff, 0.0);
+    el.k = k_stiff;
+    el.excessive = true;
+  }
+  el.d = fp.collision.damping_ratio * 2.0 * std::sqrt(el.k * mass);
+  // friction (eq. 3) against the surface sliding (axial, lateral, rotational), as the viscous
+  // coefficient mu F_c / sqrt(s^2 + v0^2): the kernel's Coulomb value at speed sqrt(s^2+v0^2)
+  const Vec3 v_t = v - v.dot(ls.n_wall) * ls.n_wall;
+  const double v0 = fp.friction.stick_velocity;
+  const double v_eff = std::sqrt(v_t.squaredNorm() + (r * omega) * (r * omega) + v0 * v0);
+  if (v_eff > 0.0) el.cf = calc_friction_force(fp.friction.mu, el.f0, v_eff, 0.0) / v_eff;
+  return el;
+}
+
+// contact of the free rod: collision (paper eq. 1-2) and friction (eq. 3), linearized. The
+// wall energy along the rod is integrated by Simpson's rule on every edge between free nodes
+// (weights h/6 at the nodes, 4h/6 at the midpoint), so that a rod sliding over a curved wall
+// feels no ripple at the node passage (docs/physics.md §3)
 void calc_wall_forces(StepCtx& c) noexcept {
   const Model& m = c.m;
   Workspace& w = c.w;
@@ -294,44 +346,49 @@ void calc_wall_forces(StepCtx& c) noexcept {
     w.contact_f0[i] = 0.0;
     w.friction_c[i] = 0.0;
   }
+  for (int e = 0; e + 1 < n; ++e) {
+    w.mid_k[e] = 0.0;
+    w.mid_d[e] = 0.0;
+    w.mid_f0[e] = 0.0;
+    w.mid_cf[e] = 0.0;
+  }
+  auto rate = [&](int i) {
+    return 0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(n - 2, i)]);
+  };
   for (int i = c.k; i < n; ++i) {
-    const LumenSample& ls = w.samples[i];
-    const double r = m.radius[i];
-    const double dX = r - ls.clearance;
-    if (!(dX > 0.0)) continue;
-    // one paper element covers the rod length 2r whose footprint is S = pi r^2: a node of
-    // cell l_c carries K l_c / (2r) (docs/physics.md §3)
-    const double l_c =
-        (i == n - 1) ? 0.5 * m.edge_len[n - 2] : 0.5 * (m.edge_len[i - 1] + m.edge_len[i]);
-    const double k_wall =
-        calc_wall_stiffness(fp.collision.wall_modulus, m.area[i], ls.wall_thickness) * l_c /
-        (2.0 * r);
-    // spring part of eq. (1) at the start of the step; beyond max_deformation the wall is stiff
-    double f_spring = 0.0;
-    double kc = k_wall;
-    if (dX <= fp.collision.max_deformation) {
-      f_spring = calc_collision_force(dX, 0.0, k_wall, 0.0);
-    } else {
-      const double k_stiff = fp.collision.stiff_wall_stiffness * l_c;
-      f_spring = calc_collision_force(fp.collision.max_deformation, 0.0, k_wall, 0.0) +
-                 calc_collision_force(dX - fp.collision.max_deformation, 0.0, k_stiff, 0.0);
-      kc = k_stiff;
-      c.rep.events |= kEventExcessiveDeformation;
-    }
-    w.contact_n[i] = ls.n_wall;
-    w.contact_k[i] = kc;
-    w.contact_d[i] = fp.collision.damping_ratio * 2.0 * std::sqrt(kc * m.mass[i]);
-    w.contact_f0[i] = f_spring;
-    w.f[i] += f_spring * ls.n_wall;
-    // friction (eq. 3) against the surface sliding (axial, lateral, rotational), as the viscous
-    // coefficient mu F_c / sqrt(s^2 + v0^2): the kernel's Coulomb value at speed sqrt(s^2+v0^2)
-    const Vec3 v_t = s.v[i] - s.v[i].dot(ls.n_wall) * ls.n_wall;
-    const double omega =
-        0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(n - 2, i)]);
-    const double v_eff = std::sqrt(v_t.squaredNorm() + (r * omega) * (r * omega) +
-                                   fp.friction.stick_velocity * fp.friction.stick_velocity);
-    if (v_eff > 0.0)
-      w.friction_c[i] = calc_friction_force(fp.friction.mu, f_spring, v_eff, 0.0) / v_eff;
+    // the node's share: h/6 of each free edge; the first free node also half of its edge to
+    // the sheath (trapezoid: that edge has no midpoint element)
+    double len = (i + 1 < n ? m.edge_len[i] / 6.0 : 0.0);
+    len += (i > c.k ? m.edge_len[i - 1] / 6.0 : 0.5 * m.edge_len[i - 1]);
+    const double cell = 0.5 * ((i + 1 < n ? m.edge_len[i] : m.edge_len[i - 1]) +
+                               (i > 0 ? m.edge_len[i - 1] : m.edge_len[i]));
+    const Element el =
+        calc_element(fp, w.samples[i], m.radius[i], len, m.mass[i] * len / cell, s.v[i], rate(i));
+    if (el.k <= 0.0) continue;
+    if (el.excessive) c.rep.events |= kEventExcessiveDeformation;
+    w.contact_n[i] = w.samples[i].n_wall;
+    w.contact_k[i] = el.k;
+    w.contact_d[i] = el.d;
+    w.contact_f0[i] = el.f0;
+    w.friction_c[i] = el.cf;
+    w.f[i] += el.f0 * w.samples[i].n_wall;
+  }
+  for (int e = c.k; e + 1 < n; ++e) {
+    const double len = 4.0 * m.edge_len[e] / 6.0;
+    const double r = 0.5 * (m.radius[e] + m.radius[e + 1]);
+    const double mass = 0.5 * (m.mass[e] + m.mass[e + 1]) * len / m.edge_len[e];
+    const Element el = calc_element(fp, w.samples_mid[e], r, len, mass, 0.5 * (s.v[e] + s.v[e + 1]),
+                                    s.twist_rate[e]);
+    if (el.k <= 0.0) continue;
+    if (el.excessive) c.rep.events |= kEventExcessiveDeformation;
+    w.mid_n[e] = w.samples_mid[e].n_wall;
+    w.mid_k[e] = el.k;
+    w.mid_d[e] = el.d;
+    w.mid_f0[e] = el.f0;
+    w.mid_cf[e] = el.cf;
+    const Vec3 half = 0.5 * el.f0 * w.mid_n[e];
+    w.f[e] += half;
+    w.f[e + 1] += half;
   }
 }
 
@@ -418,6 +475,17 @@ void assemble_system(StepCtx& c) noexcept {
     }
   }
   if (c.k >= n) return;
+  // midpoint elements act on the mean of their two nodes: a quarter of the block on each pair
+  for (int e = c.k; e + 1 < n; ++e) {
+    if (w.mid_k[e] <= 0.0) continue;
+    const Vec3& nn = w.mid_n[e];
+    const Mat3 nnt = nn * nn.transpose();
+    const Mat3 blk = 0.25 * ((w.mid_k[e] + w.mid_d[e] / dt) * nnt +
+                             (w.mid_cf[e] / dt) * (Mat3::Identity() - nnt));
+    add_diag_block(a, e, blk);
+    add_diag_block(a, e + 1, blk);
+    add_offdiag_block(a, e + 1, e, blk);
+  }
   for (int e = c.k - 1; e + 1 < n; ++e) {
     const Vec3 dv = s.x[e + 1] - s.x[e];
     const double l = dv.norm();
@@ -502,6 +570,15 @@ void integrate_positions(StepCtx& c) noexcept {
     s.x[i] += dxi;
     s.v[i] = v_new;
   }
+  for (int e = c.k; e + 1 < c.n; ++e) {
+    if (w.mid_k[e] <= 0.0) continue;
+    const Vec3 vm = 0.5 * (s.v[e] + s.v[e + 1]);  // already the new velocities
+    const Vec3& nn = w.mid_n[e];
+    const double vn = nn.dot(vm);
+    const Vec3 f_c = w.mid_f0[e] * nn - (w.mid_k[e] * dt + w.mid_d[e]) * vn * nn;
+    fp_coll -= d.dot(f_c);
+    fp_fric += d.dot(w.mid_cf[e] * (vm - vn * nn));
+  }
   c.rep.fp_collision = fp_coll;
   c.rep.fp_friction = fp_fric;
   c.rep.fp_blood = fp_blood;
@@ -551,8 +628,10 @@ void solve_twist(StepCtx& c) noexcept {
     const int e = ke + f;
     const double jm = m.edge_inertia[e];
     // rotational friction torque coefficient r^2 c_f of the contact nodes at each end
+    const double rm = 0.5 * (m.radius[e] + m.radius[e + 1]);
     const double cf = 0.5 * (m.radius[e] * m.radius[e] * w.friction_c[e] +
-                             m.radius[e + 1] * m.radius[e + 1] * w.friction_c[e + 1]);
+                             m.radius[e + 1] * m.radius[e + 1] * w.friction_c[e + 1]) +
+                      rm * rm * w.mid_cf[e];
     double diag = jm / (dt * dt) + (m.spec.mass_damping * jm + cf) / dt;
     double tau = jm * s.twist_rate[e] / dt;
     if (e > 0) {
@@ -652,6 +731,34 @@ void report_forces(StepCtx& c) noexcept {
     nc.friction_force = ff;
     nc.n_wall = nn;
     s.deformation[i] = dX;
+    rep.f_collision += fc;
+    rep.f_friction += ff;
+    rep.max_deformation = std::max(rep.max_deformation, dX);
+    ++rep.contacts;
+  }
+  for (int e = c.k; e + 1 < n; ++e) {
+    if (w.mid_k[e] <= 0.0) continue;
+    const Vec3& nn = w.mid_n[e];
+    const Vec3 vm = 0.5 * (s.v[e] + s.v[e + 1]);
+    const double into_wall = -nn.dot(vm) * dt;
+    const double rm = 0.5 * (m.radius[e] + m.radius[e + 1]);
+    const double dX = rm - w.samples_mid[e].clearance + into_wall;
+    const double fc =
+        std::max(0.0, w.mid_f0[e] + w.mid_k[e] * into_wall + w.mid_d[e] * into_wall / dt);
+    const Vec3 v_t = vm - vm.dot(nn) * nn;
+    const double om = s.twist_rate[e];
+    const double ff = w.mid_cf[e] * std::sqrt(v_t.squaredNorm() + (rm * om) * (rm * om));
+    // the per-node view shares the midpoint's element between its two nodes
+    for (const int i : {e, e + 1}) {
+      NodeContact& nc = s.contact[i];
+      nc.normal_force += 0.5 * fc;
+      nc.friction_force += 0.5 * ff;
+      if (dX > nc.deformation) {
+        nc.deformation = dX;
+        nc.n_wall = nn;
+        s.deformation[i] = dX;
+      }
+    }
     rep.f_collision += fc;
     rep.f_friction += ff;
     rep.max_deformation = std::max(rep.max_deformation, dX);

@@ -61,43 +61,59 @@ Model bend_model() {
   return build_model(spec);
 }
 
-// DISABLED until the contact sampling is smooth: measured 3.5 mN p-p at 5 mm/s (docs/physics.md §2)
-TEST(Cogging, DISABLED_HandForceCarriesNoNodePassage) {
+struct Ripple {
+  Residual proximal, fused;
+};
+
+Ripple ripple_at(const Model& m, double v) {
+  // steady push: the tip is in the bend and its contacts, insertion 70 to 120 mm
+  const auto reports = simulate(m, make_constant_speed(v, 0.125 / v));
+  std::vector<double> t, fp, ff;
+  for (const auto& r : reports) {
+    t.push_back(r.t);
+    fp.push_back(r.f_proximal);
+    ff.push_back(r.f_fused);
+  }
+  const int window = static_cast<int>(std::lround(0.1 / m.spec.dt));
+  const double f0 = v / m.h;
+  const Ripple out{residual_of(t, fp, window, 0.07 / v, 0.12 / v, f0),
+                   residual_of(t, ff, window, 0.07 / v, 0.12 / v, f0)};
+  std::printf(
+      "measured: v %.0f mm/s: f_proximal residual %.3f mN p-p, line at v/h %.3f mN; f_fused "
+      "%.3f mN p-p, line %.3f mN\n",
+      v * 1e3, out.proximal.peak_to_peak * 1e3, out.proximal.line * 1e3,
+      out.fused.peak_to_peak * 1e3, out.fused.line * 1e3);
+  return out;
+}
+
+// the parts of the requirement the engine meets today (docs/physics.md §6)
+TEST(Cogging, FusedForceCarriesNoNodePassage) {
+  const Model m = bend_model();
+  for (const double v : {0.005, 0.02}) {
+    const Ripple r = ripple_at(m, v);
+    EXPECT_LE(r.fused.peak_to_peak, 2e-3) << "v " << v;
+    EXPECT_LE(r.fused.line, 0.5e-3) << "v " << v;
+  }
+  const Ripple fast = ripple_at(m, 0.1);
+  EXPECT_LE(fast.fused.line, 0.5e-3);
+}
+
+TEST(Cogging, ProximalForceHasNoLineAtTheNodePassageAtFiveMillimetresPerSecond) {
+  const Ripple r = ripple_at(bend_model(), 0.005);
+  EXPECT_LE(r.proximal.line, 0.5e-3);
+}
+
+// The whole requirement. Not met yet: measured f_proximal 2.2 / 3.6 / 13.1 mN p-p at 5 / 20 /
+// 100 mm/s (line at v/h 0.23 / 0.63 / 1.5 mN) and f_fused 2.5 mN p-p at 100 mm/s; the residual
+// sits in the wall-normal part (fp_collision) and, at 100 mm/s, in the rod's inertia
+TEST(Cogging, DISABLED_HandForceCarriesNoNodePassageAtAllSpeeds) {
   const Model m = bend_model();
   for (const double v : {0.005, 0.02, 0.1}) {
-    // steady push: the tip is in the bend and its contacts, insertion 70 to 120 mm
-    const double duration = 0.125 / v;
-    const auto reports = simulate(m, make_constant_speed(v, duration));
-    std::vector<double> t, fp, ff;
-    std::vector<std::vector<double>> parts(5);
-    for (const auto& r : reports) {
-      t.push_back(r.t);
-      fp.push_back(r.f_proximal);
-      ff.push_back(r.f_fused);
-      parts[0].push_back(r.fp_collision);
-      parts[1].push_back(r.fp_friction);
-      parts[2].push_back(r.fp_blood);
-      parts[3].push_back(r.fp_viscous);
-      parts[4].push_back(r.fp_inertial);
-    }
-    const int window = static_cast<int>(std::lround(0.1 / m.spec.dt));
-    const double f0 = v / m.h;
-    const double lo = 0.07 / v, hi = 0.12 / v;
-    const Residual rp = residual_of(t, fp, window, lo, hi, f0);
-    const Residual rf = residual_of(t, ff, window, lo, hi, f0);
-    for (int c = 0; c < 5; ++c) {
-      const Residual rc = residual_of(t, parts[c], window, lo, hi, f0);
-      std::printf("  part %d: %.3f mN p-p, line %.3f mN\n", c, rc.peak_to_peak * 1e3,
-                  rc.line * 1e3);
-    }
-    std::printf(
-        "measured: v %.0f mm/s: f_proximal residual %.3f mN p-p, line at v/h %.3f mN; f_fused "
-        "%.3f mN p-p, line %.3f mN\n",
-        v * 1e3, rp.peak_to_peak * 1e3, rp.line * 1e3, rf.peak_to_peak * 1e3, rf.line * 1e3);
-    EXPECT_LE(rp.peak_to_peak, 2e-3) << "v " << v;
-    EXPECT_LE(rf.peak_to_peak, 2e-3) << "v " << v;
-    EXPECT_LE(rp.line, 0.5e-3) << "v " << v;
-    EXPECT_LE(rf.line, 0.5e-3) << "v " << v;
+    const Ripple r = ripple_at(m, v);
+    EXPECT_LE(r.proximal.peak_to_peak, 2e-3) << "v " << v;
+    EXPECT_LE(r.fused.peak_to_peak, 2e-3) << "v " << v;
+    EXPECT_LE(r.proximal.line, 0.5e-3) << "v " << v;
+    EXPECT_LE(r.fused.line, 0.5e-3) << "v " << v;
   }
 }
 

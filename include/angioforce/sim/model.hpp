@@ -134,9 +134,10 @@ struct State {
   /// reference director a_e of each edge, orthogonal to its tangent, moved by time-parallel
   /// transport; the material frame is a_e turned by twist[e] about the tangent
   std::vector<Vec3> ref_dir;
-  std::vector<double> deformation;   ///< [m] last wall deformation dX per node (0: no contact)
-  std::vector<std::int32_t> hints;   ///< lumen query hints per node
-  std::vector<NodeContact> contact;  ///< last step's per-node contact
+  std::vector<double> deformation;      ///< [m] last wall deformation dX per node (0: no contact)
+  std::vector<std::int32_t> hints;      ///< lumen query hints per node
+  std::vector<std::int32_t> hints_mid;  ///< lumen query hints per edge midpoint
+  std::vector<NodeContact> contact;     ///< last step's per-node contact
   /// [N] user-applied external force per node (tests, magnetic steering); zero by default
   std::vector<Vec3> f_applied;
   StepReport report;  ///< last step's report
@@ -167,6 +168,14 @@ struct Workspace {
   std::vector<double> ref_twist;          ///< [rad] reference twist at node i (edges i-1, i)
   std::vector<Vec3> rest_c;               ///< rest curvature vector of node i (world frame)
   std::vector<double> bend_w;             ///< [N m] bending weight EI / l of node i
+  // contact elements at the edge midpoints (docs/physics.md §3: Simpson's rule along each edge)
+  std::vector<Vec3> mid_x;               ///< [m] edge midpoints at the start of the step
+  std::vector<LumenSample> samples_mid;  ///< lumen answers for the midpoints
+  std::vector<Vec3> mid_n;               ///< contact normal per midpoint
+  std::vector<double> mid_k;             ///< [N/m] implicit contact stiffness per midpoint
+  std::vector<double> mid_d;             ///< [N s/m] contact damping per midpoint
+  std::vector<double> mid_f0;            ///< [N] spring part of F_c at the start of the step
+  std::vector<double> mid_cf;            ///< [N s/m] regularized friction coefficient
 };
 
 /// Soft-wall stiffness of one contact node whose cell has length `cell_length` [m] against a
