@@ -163,13 +163,16 @@ Workspace make_workspace(const Model& m) {
   w.ref_twist.assign(n, 0.0);
   w.rest_c.assign(n + 1, Vec3::Zero());
   w.bend_w.assign(n + 1, 0.0);
-  w.mid_x.assign(n - 1, Vec3::Zero());
   w.samples_mid.resize(n - 1);
   w.mid_n.assign(n - 1, Vec3::UnitX());
   w.mid_k.assign(n - 1, 0.0);
   w.mid_d.assign(n - 1, 0.0);
   w.mid_f0.assign(n - 1, 0.0);
   w.mid_cf.assign(n - 1, 0.0);
+  w.mid_list.assign(n - 1, 0);
+  w.mid_q.assign(n - 1, Vec3::Zero());
+  w.mid_s.resize(n - 1);
+  w.mid_h.assign(n - 1, -1);
   return w;
 }
 

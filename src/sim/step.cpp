@@ -279,13 +279,30 @@ void query_lumen(StepCtx& c) noexcept {
   c.m.spec.lumen->query_batch(std::span<const Vec3>(c.s.x.data() + kq, cnt),
                               std::span<LumenSample>(c.w.samples.data() + kq, cnt),
                               std::span<std::int32_t>(c.s.hints.data() + kq, cnt));
-  // and the midpoints of the edges between free nodes: their contact elements
-  const int mc = c.n - 1 - c.k;
-  if (mc <= 0) return;
-  for (int e = c.k; e + 1 < c.n; ++e) c.w.mid_x[e] = 0.5 * (c.s.x[e] + c.s.x[e + 1]);
-  c.m.spec.lumen->query_batch(std::span<const Vec3>(c.w.mid_x.data() + c.k, mc),
-                              std::span<LumenSample>(c.w.samples_mid.data() + c.k, mc),
-                              std::span<std::int32_t>(c.s.hints_mid.data() + c.k, mc));
+  // and the midpoints of the edges between free nodes that may touch the wall: the clearance
+  // changes by at most the distance moved, so a midpoint half an edge away is clear when a node
+  // is clear by more than that (with a margin of 1.5 for lumens that are not exact distances)
+  Workspace& w = c.w;
+  int mc = 0;
+  for (int e = c.k; e + 1 < c.n; ++e) {
+    const double rm = std::max(c.m.radius[e], c.m.radius[e + 1]);
+    const double margin = std::max(w.samples[e].clearance, w.samples[e + 1].clearance) - rm;
+    w.samples_mid[e].clearance = 1e30;  // clear unless queried
+    if (margin > 0.75 * c.m.edge_len[e]) continue;
+    w.mid_list[mc] = e;
+    w.mid_q[mc] = 0.5 * (c.s.x[e] + c.s.x[e + 1]);
+    w.mid_h[mc] = c.s.hints_mid[e];
+    ++mc;
+  }
+  if (mc == 0) return;
+  c.m.spec.lumen->query_batch(std::span<const Vec3>(w.mid_q.data(), mc),
+                              std::span<LumenSample>(w.mid_s.data(), mc),
+                              std::span<std::int32_t>(w.mid_h.data(), mc));
+  for (int j = 0; j < mc; ++j) {
+    const int e = w.mid_list[j];
+    w.samples_mid[e] = w.mid_s[j];
+    c.s.hints_mid[e] = w.mid_h[j];
+  }
 }
 
 // One contact element (paper eq. 1-3) covering rod length `len` [m] of outer radius r with

@@ -169,13 +169,16 @@ struct Workspace {
   std::vector<Vec3> rest_c;               ///< rest curvature vector of node i (world frame)
   std::vector<double> bend_w;             ///< [N m] bending weight EI / l of node i
   // contact elements at the edge midpoints (docs/physics.md §3: Simpson's rule along each edge)
-  std::vector<Vec3> mid_x;               ///< [m] edge midpoints at the start of the step
   std::vector<LumenSample> samples_mid;  ///< lumen answers for the midpoints
   std::vector<Vec3> mid_n;               ///< contact normal per midpoint
   std::vector<double> mid_k;             ///< [N/m] implicit contact stiffness per midpoint
   std::vector<double> mid_d;             ///< [N s/m] contact damping per midpoint
   std::vector<double> mid_f0;            ///< [N] spring part of F_c at the start of the step
   std::vector<double> mid_cf;            ///< [N s/m] regularized friction coefficient
+  std::vector<std::int32_t> mid_list;    ///< edges whose midpoint is near the wall this step
+  std::vector<Vec3> mid_q;               ///< [m] their midpoints, packed for one query
+  std::vector<LumenSample> mid_s;        ///< their lumen answers, packed
+  std::vector<std::int32_t> mid_h;       ///< their hints, packed
 };
 
 /// Soft-wall stiffness of one contact node whose cell has length `cell_length` [m] against a
