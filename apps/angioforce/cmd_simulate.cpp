@@ -227,7 +227,7 @@ void register_simulate(CLI::App& app) {
       const Scenario sc = load_scenario(*branches_of, {});
       const auto& tree = sc.spec.lumen->centerline().branches;
       for (std::size_t b = 0; b < tree.size(); ++b) {
-        std::printf("%2zu %-22s parent %2d\n", b, tree[b].name.c_str(), tree[b].parent_index);
+        std::printf("%2zu %-26s parent %2d\n", b, tree[b].name.c_str(), tree[b].parent_index);
       }
       return;
     }

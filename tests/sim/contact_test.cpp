@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <vector>
 
@@ -120,8 +121,10 @@ TEST(Capstan, TensionRatioIsExpMuTheta) {
   for (const double mu : {0.1, 0.3}) {
     for (const double theta : {kPi / 3.0, 2.0 * kPi / 3.0}) {
       const double expected = std::exp(mu * theta);
-      EXPECT_NEAR(capstan_ratio(mu, theta), expected, 0.05 * expected)
-          << "mu " << mu << " theta " << theta;
+      const double ratio = capstan_ratio(mu, theta);
+      std::printf("measured: capstan mu %.1f theta %.0f deg: %.4f (e^mu theta %.4f)\n", mu,
+                  theta * 180.0 / kPi, ratio, expected);
+      EXPECT_NEAR(ratio, expected, 0.05 * expected) << "mu " << mu << " theta " << theta;
     }
   }
 }
@@ -206,6 +209,8 @@ TEST(Convergence, ProximalForceOnBendChangesLessThanTwoPercentWhenNodesDouble) {
   const double coarse = mean_proximal_force_on_bend(200);
   const double fine = mean_proximal_force_on_bend(400);
   ASSERT_GT(coarse, 0.0);
+  std::printf("measured: bend mean f_proximal 200 nodes %.5f N, 400 nodes %.5f N (%+.2f %%)\n",
+              coarse, fine, 100.0 * (fine - coarse) / coarse);
   EXPECT_NEAR(fine, coarse, 0.02 * std::abs(fine))
       << "200 nodes " << coarse << " N, 400 nodes " << fine << " N";
 }

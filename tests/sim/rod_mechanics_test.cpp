@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "angioforce/sim/model.hpp"
@@ -46,6 +47,8 @@ TEST(Cantilever, TipDeflectionMatchesFL3Over3EI) {
   s.f_applied.back() = Vec3(0.0, f, 0.0);
   hold(m, s, w, 4000);
   const double deflection = s.x.back().y();
+  std::printf("measured: cantilever, 100 segments, %+.3f %%\n",
+              100.0 * (deflection - expected) / expected);
   EXPECT_NEAR(deflection, expected, 0.02 * expected)
       << "relative error " << (deflection - expected) / expected << ", "
       << "F = " << f << " N, EI = " << ei << " N m^2";
