@@ -316,7 +316,7 @@ struct Element {
 };
 
 Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, double len,
-                     double mass, const Vec3& v, double omega) noexcept {
+                     double stiff_len, double mass, const Vec3& v, double omega) noexcept {
   Element el;
   const double dX = r - ls.clearance;
   if (!(dX > 0.0) || !(len > 0.0)) return el;
@@ -330,7 +330,8 @@ Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, dou
   if (dX <= fp.collision.max_deformation) {
     el.f0 = calc_collision_force(dX, 0.0, k_wall, 0.0);
   } else {
-    const double k_stiff = fp.collision.stiff_wall_stiffness * len;
+    // the stiff wall is a limit, not the paper's law: a node holds it over its whole cell
+    const double k_stiff = fp.collision.stiff_wall_stiffness * stiff_len;
     el.f0 = calc_collision_force(fp.collision.max_deformation, 0.0, k_wall, 0.0) +
             calc_collision_force(dX - fp.collision.max_deformation, 0.0, k_stiff, 0.0);
     el.k = k_stiff;
@@ -379,8 +380,10 @@ void calc_wall_forces(StepCtx& c) noexcept {
     len += (i > c.k ? m.edge_len[i - 1] / 6.0 : 0.5 * m.edge_len[i - 1]);
     const double cell = 0.5 * ((i + 1 < n ? m.edge_len[i] : m.edge_len[i - 1]) +
                                (i > 0 ? m.edge_len[i - 1] : m.edge_len[i]));
-    const Element el =
-        calc_element(fp, w.samples[i], m.radius[i], len, m.mass[i] * len / cell, s.v[i], rate(i));
+    const double l_c =
+        (i == n - 1) ? 0.5 * m.edge_len[n - 2] : 0.5 * (m.edge_len[i - 1] + m.edge_len[i]);
+    const Element el = calc_element(fp, w.samples[i], m.radius[i], len, l_c, m.mass[i] * len / cell,
+                                    s.v[i], rate(i));
     if (el.k <= 0.0) continue;
     if (el.excessive) c.rep.events |= kEventExcessiveDeformation;
     w.contact_n[i] = w.samples[i].n_wall;
@@ -394,8 +397,8 @@ void calc_wall_forces(StepCtx& c) noexcept {
     const double len = 4.0 * m.edge_len[e] / 6.0;
     const double r = 0.5 * (m.radius[e] + m.radius[e + 1]);
     const double mass = 0.5 * (m.mass[e] + m.mass[e + 1]) * len / m.edge_len[e];
-    const Element el = calc_element(fp, w.samples_mid[e], r, len, mass, 0.5 * (s.v[e] + s.v[e + 1]),
-                                    s.twist_rate[e]);
+    const Element el = calc_element(fp, w.samples_mid[e], r, len, len, mass,
+                                    0.5 * (s.v[e] + s.v[e + 1]), s.twist_rate[e]);
     if (el.k <= 0.0) continue;
     if (el.excessive) c.rep.events |= kEventExcessiveDeformation;
     w.mid_n[e] = w.samples_mid[e].n_wall;
