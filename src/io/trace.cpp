@@ -41,7 +41,7 @@ void append_double(std::string& line, double v) {
 
 const char* trace_header() noexcept {
   return "t,insertion,rotation,tip_x,tip_y,tip_z,f_collision,f_friction,f_blood,f_viscous,"
-         "f_sum,f_fused,f_proximal,torque_proximal,contacts";
+         "f_sum,f_fused,f_proximal,torque_proximal,contacts,tip_rotation,tip_branch";
 }
 
 void write_trace_csv(const std::string& path, const std::vector<StepReport>& reports) {
@@ -61,6 +61,11 @@ void write_trace_csv(const std::string& path, const std::vector<StepReport>& rep
       line += ',';
     }
     line += std::to_string(r.contacts);
+    // appended after the original columns (docs/scenario.md "Trace CSV")
+    line += ',';
+    append_double(line, r.tip_rotation);
+    line += ',';
+    line += std::to_string(r.tip_branch);
     line += '\n';
     f.write(line);
   }

@@ -34,17 +34,33 @@ struct ModelSpec {
 };
 
 /// Immutable, validated model. Build with `build_model`.
+///
+/// Node i sits at rest arc length u[i] from the tip (node 0 proximal, n-1 the tip); edge e joins
+/// nodes e and e+1. The scalar fields are those of the distal section (for a uniform instrument,
+/// of the whole rod); the per-node and per-edge arrays carry the sections and the grading.
 struct Model {
   ModelSpec spec;
   // derived, all SI
   int n_nodes = 0;
-  double h = 0.0;                  ///< [m] rest node spacing
-  double node_mass = 0.0;          ///< [kg]
-  double node_inertia = 0.0;       ///< [kg m^2] polar inertia of one edge about its axis
-  double stretch_stiffness = 0.0;  ///< [N/m] EA/h
-  double bend_stiffness = 0.0;     ///< [N m^2] EI
-  double twist_stiffness = 0.0;    ///< [N m^2] GJ
-  double contact_area = 0.0;       ///< [m^2] S = pi r^2 (paper eq. 2)
+  double h = 0.0;                  ///< [m] smallest rest node spacing (uniform: the spacing)
+  double node_mass = 0.0;          ///< [kg] mass of the tip node
+  double node_inertia = 0.0;       ///< [kg m^2] polar inertia of the tip edge about its axis
+  double stretch_stiffness = 0.0;  ///< [N/m] EA/h of the tip edge
+  double bend_stiffness = 0.0;     ///< [N m^2] EI at the tip
+  double twist_stiffness = 0.0;    ///< [N m^2] GJ at the tip
+  double contact_area = 0.0;       ///< [m^2] S = pi r^2 at the tip (paper eq. 2)
+  bool shaped = false;             ///< some rest curvature is not zero
+
+  std::vector<double> u;             ///< [m] rest arc length of node i from the tip
+  std::vector<double> edge_len;      ///< [m] rest length of edge e
+  std::vector<double> mass;          ///< [kg] node mass
+  std::vector<double> radius;        ///< [m] outer radius at node i
+  std::vector<double> area;          ///< [m^2] contact area S = pi r^2 at node i
+  std::vector<double> ei;            ///< [N m^2] bending stiffness at node i
+  std::vector<double> rest_turn;     ///< [rad] rest turning angle at node i (toward d1)
+  std::vector<double> edge_ea;       ///< [N/m] stretching stiffness EA / l of edge e
+  std::vector<double> edge_inertia;  ///< [kg m^2] polar inertia of edge e
+  std::vector<double> node_gj;       ///< [N m] torsional stiffness GJ / l_i between edges i-1, i
 };
 
 /// Validates `spec` (throws std::invalid_argument naming the field and value) and derives.
@@ -83,11 +99,18 @@ struct StepReport {
   /// [N] what f_proximal is made of (docs/physics.md "What the hand feels"): the axial share
   /// of each component's force on the rod (collision, friction, blood, viscous; > 0 resists
   /// insertion), as the implicit step applied it; f_proximal minus their sum is the rest
-  /// (inertia, mass damping, gravity, applied forces)
+  /// (inertia, mass damping, gravity, applied forces). Computed in the momentum balance that
+  /// gives f_proximal (src/sim/step.cpp, integrate_positions)
   std::array<double, kNumComponents> proximal_parts{};
   /// [N] of proximal_parts, the share that vanishes at rest: contact damping, friction, the drag
   /// of the rod's own velocity
   std::array<double, kNumComponents> proximal_motion_parts{};
+  // appended fields (the ones above keep their order for the C ABI and the trace)
+  /// [rad] rotation of the tip's material frame about its tangent since the start
+  double tip_rotation = 0.0;
+  /// index of the centerline branch the tip is in (Lumen::centerline().branches), -1 in the
+  /// sheath
+  int tip_branch = -1;
   std::array<double, kNumComponents> components() const noexcept {
     return {f_collision, f_friction, f_blood, f_viscous};
   }
@@ -103,15 +126,19 @@ struct NodeContact {
 
 /// Dynamic state: everything that changes per step. Sized by `make_state`.
 struct State {
-  double t = 0.0;                    ///< [s]
-  DeviceInput input;                 ///< last accepted input
-  std::vector<Vec3> x;               ///< [m] node positions, 0 = proximal end, n-1 = tip
-  std::vector<Vec3> v;               ///< [m/s] node velocities
-  std::vector<double> twist;         ///< [rad] edge rotation angle about its axis (n-1 edges)
-  std::vector<double> twist_rate;    ///< [rad/s]
-  std::vector<double> deformation;   ///< [m] last wall deformation dX per node (0: no contact)
-  std::vector<std::int32_t> hints;   ///< lumen query hints per node
-  std::vector<NodeContact> contact;  ///< last step's per-node contact
+  double t = 0.0;                  ///< [s]
+  DeviceInput input;               ///< last accepted input
+  std::vector<Vec3> x;             ///< [m] node positions, 0 = proximal end, n-1 = tip
+  std::vector<Vec3> v;             ///< [m/s] node velocities
+  std::vector<double> twist;       ///< [rad] edge rotation angle about its axis (n-1 edges)
+  std::vector<double> twist_rate;  ///< [rad/s]
+  /// reference director a_e of each edge, orthogonal to its tangent, moved by time-parallel
+  /// transport; the material frame is a_e turned by twist[e] about the tangent
+  std::vector<Vec3> ref_dir;
+  std::vector<double> deformation;      ///< [m] last wall deformation dX per node (0: no contact)
+  std::vector<std::int32_t> hints;      ///< lumen query hints per node
+  std::vector<std::int32_t> hints_mid;  ///< lumen query hints per edge midpoint
+  std::vector<NodeContact> contact;     ///< last step's per-node contact
   /// [N] user-applied external force per node (tests, magnetic steering); zero by default
   std::vector<Vec3> f_applied;
   StepReport report;  ///< last step's report
@@ -138,6 +165,21 @@ struct Workspace {
   std::vector<Vec3> blood_v;              ///< [m/s] mean blood velocity at each node
   std::vector<double> blood_f;            ///< [N] |F_b| of each node
   std::vector<Vec3> blood_dir;            ///< unit flow direction at each node
+  std::vector<Vec3> tangent;              ///< unit edge tangents at the start of the step
+  std::vector<double> ref_twist;          ///< [rad] reference twist at node i (edges i-1, i)
+  std::vector<Vec3> rest_c;               ///< rest curvature vector of node i (world frame)
+  std::vector<double> bend_w;             ///< [N m] bending weight EI / l of node i
+  // contact elements at the edge midpoints (docs/physics.md §3: Simpson's rule along each edge)
+  std::vector<LumenSample> samples_mid;  ///< lumen answers for the midpoints
+  std::vector<Vec3> mid_n;               ///< contact normal per midpoint
+  std::vector<double> mid_k;             ///< [N/m] implicit contact stiffness per midpoint
+  std::vector<double> mid_d;             ///< [N s/m] contact damping per midpoint
+  std::vector<double> mid_f0;            ///< [N] spring part of F_c at the start of the step
+  std::vector<double> mid_cf;            ///< [N s/m] regularized friction coefficient
+  std::vector<std::int32_t> mid_list;    ///< edges whose midpoint is near the wall this step
+  std::vector<Vec3> mid_q;               ///< [m] their midpoints, packed for one query
+  std::vector<LumenSample> mid_s;        ///< their lumen answers, packed
+  std::vector<std::int32_t> mid_h;       ///< their hints, packed
 };
 
 /// Soft-wall stiffness of one contact node whose cell has length `cell_length` [m] against a
