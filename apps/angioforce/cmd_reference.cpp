@@ -156,12 +156,9 @@ void run_compare(const CompareOptions& o) {
                           false, last ? 1.8 : 1.4});
     }
     if (!o.svg_dir.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(o.svg_dir, ec);
-      if (ec) throw InputError(o.svg_dir + ": cannot create: " + ec.message());
-      calib::write_file_atomic(
-          (std::filesystem::path(o.svg_dir) / (p.id + ".svg")).string(),
-          "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + calib::svg_line_plot(p));
+      write_file_atomic((std::filesystem::path(o.svg_dir) / (p.id + ".svg")).string(),
+                        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + calib::svg_line_plot(p),
+                        /*create_dirs=*/true);
     }
   }
 }
