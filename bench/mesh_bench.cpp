@@ -4,6 +4,8 @@
 //   build/bin/bench_mesh [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <random>
@@ -232,5 +234,39 @@ BENCHMARK(BM_AortaSizedAccelerationStructure)
 
 }  // namespace
 }  // namespace af
+
+// reading one OBJ polygon of n vertices (a convex n-gon): fan triangulation is linear in n,
+// where the ear clipping used before took 56 s at n = 200,000
+void BM_ObjLargePolygon(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::string s;
+  for (int i = 0; i < n; ++i) {
+    const double a = 6.283185307179586 * i / n;
+    s += "v ";
+    s += std::to_string(std::cos(a));
+    s += ' ';
+    s += std::to_string(std::sin(a));
+    s += " 0\n";
+  }
+  s += "f";
+  for (int i = 1; i <= n; ++i) {
+    s += ' ';
+    s += std::to_string(i);
+  }
+  s += '\n';
+  const auto path =
+      std::filesystem::temp_directory_path() / ("af_bench_ngon_" + std::to_string(n) + ".obj");
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  std::fwrite(s.data(), 1, s.size(), f);
+  std::fclose(f);
+  for (auto _ : state) benchmark::DoNotOptimize(af::read_obj(path).triangles.size());
+  std::filesystem::remove(path);
+  state.SetComplexityN(n);
+}
+BENCHMARK(BM_ObjLargePolygon)
+    ->RangeMultiplier(4)
+    ->Range(12500, 200000)
+    ->Unit(benchmark::kMillisecond)
+    ->Complexity(benchmark::oN);
 
 BENCHMARK_MAIN();

@@ -8,7 +8,7 @@ mode=${1:-build}
 build_pkgs=(build-essential cmake ninja-build pkg-config git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libserialport-dev libboost-dev libmujoco-dev libpugixml-dev zlib1g-dev libtinyobjloader-dev
+  libserialport-dev libboost-dev libmujoco-dev libpugixml-dev zlib1g-dev
   nodejs npm)
 test_pkgs=(chromium clang libclang-rt-14-dev)
 

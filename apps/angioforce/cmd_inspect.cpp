@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "angioforce/input_limits.hpp"
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/mesh/mesh_vessel.hpp"
 #include "angioforce/mesh/surface.hpp"
@@ -88,11 +89,14 @@ void run(const std::string& path, const std::string& units, bool units_given) {
       throw std::runtime_error("--units is for a mesh file; " + path +
                                " declares its units in vessel.units");
     }
-    std::ifstream in(path);
-    if (!in) throw std::runtime_error(path + ": cannot open file");
+    const std::string text = read_regular_file<std::runtime_error>(path);
+    if (const std::size_t at = json_too_deep_at(text); at != std::string::npos) {
+      throw std::runtime_error(path + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) +
+                               " levels (at byte " + std::to_string(at + 1) + ")");
+    }
     nlohmann::json j;
     try {
-      j = nlohmann::json::parse(in);
+      j = nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception& e) {
       throw std::runtime_error(path + ": " + e.what());
     }

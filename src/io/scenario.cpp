@@ -90,7 +90,7 @@ class Obj {
  public:
   Obj(const Ctx& ctx, const json& j, std::string path, json& out)
       : ctx_(ctx), j_(j), path_(std::move(path)), out_(out) {
-    if (!j_.is_object()) fail(ctx_, where() + " must be an object, got " + j_.dump());
+    if (!j_.is_object()) fail(ctx_, where() + " must be an object, got " + io_detail::shown(j_));
     if (!out_.is_object()) out_ = json::object();
   }
 
@@ -180,7 +180,7 @@ class Obj {
   }
   Vec3 vec3(const std::string& key, const json& v) {
     if (!v.is_array() || v.size() != 3) {
-      fail(ctx_, key_path(key) + " = " + v.dump() + " must be [x, y, z]");
+      fail(ctx_, key_path(key) + " = " + io_detail::shown(v) + " must be [x, y, z]");
     }
     Vec3 p;
     for (int i = 0; i < 3; ++i)
@@ -212,13 +212,13 @@ class Obj {
     if (v.is_string()) {
       const auto parsed = io_detail::parse_double(v.get<std::string>());
       if (parsed && !std::isfinite(*parsed))
-        fail(ctx_, kp + " = " + v.dump() + " is not a finite number");
-      fail(ctx_, kp + " = " + v.dump() + " must be a number");
+        fail(ctx_, kp + " = " + io_detail::shown(v) + " is not a finite number");
+      fail(ctx_, kp + " = " + io_detail::shown(v) + " must be a number");
     }
-    if (!v.is_number()) fail(ctx_, kp + " = " + v.dump() + " must be a number");
+    if (!v.is_number()) fail(ctx_, kp + " = " + io_detail::shown(v) + " must be a number");
     const double x = v.get<double>();
-    if (!std::isfinite(x)) fail(ctx_, kp + " = " + v.dump() + " is not a finite number");
-    if (!rule.holds(x)) fail(ctx_, kp + " = " + v.dump() + " " + rule.text());
+    if (!std::isfinite(x)) fail(ctx_, kp + " = " + io_detail::shown(v) + " is not a finite number");
+    if (!rule.holds(x)) fail(ctx_, kp + " = " + io_detail::shown(v) + " " + rule.text());
     return x;
   }
 
@@ -362,15 +362,15 @@ CenterlineTree read_centerline(Obj& v) {
       for (std::size_t k = 0; k < tree.branches.size(); ++k) {
         if (tree.branches[k].name == p.get<std::string>()) index = static_cast<int>(k);
       }
-      if (index < 0) fail(v.ctx(), kp + " = " + p.dump() + " names no branch");
+      if (index < 0) fail(v.ctx(), kp + " = " + io_detail::shown(p) + " names no branch");
     } else {
       index = p.get<int>();
       if (index < 0 || index >= static_cast<int>(tree.branches.size())) {
-        fail(v.ctx(), kp + " = " + p.dump() + " is not a branch index");
+        fail(v.ctx(), kp + " = " + io_detail::shown(p) + " is not a branch index");
       }
     }
     if (index == static_cast<int>(bi))
-      fail(v.ctx(), kp + " = " + p.dump() + " is the branch itself");
+      fail(v.ctx(), kp + " = " + io_detail::shown(p) + " is the branch itself");
     br.parent_index = index;
     if (br.parent_arc_length < 0.0) {
       br.parent_arc_length =
@@ -677,6 +677,7 @@ Override apply_override(json& root, const std::string& text, const std::string& 
   for (const auto& p : parts) {
     if (p.empty()) throw InputError("--set " + text + ": empty key in the path " + o.path);
   }
+  io_detail::check_json_depth(value_text, "--set " + o.path);
   json value = json::parse(value_text, nullptr, false);
   if (value.is_discarded()) value = value_text;
 
@@ -696,8 +697,8 @@ Override apply_override(json& root, const std::string& text, const std::string& 
     } else {
       if (node->is_null()) *node = json::object();
       if (!node->is_object()) {
-        throw InputError(file + ": --set " + text + ": " + walked + " = " + node->dump() +
-                         " is not an object");
+        throw InputError(file + ": --set " + text + ": " + walked + " = " +
+                         io_detail::shown(*node) + " is not an object");
       }
       node = &(*node)[key];
     }

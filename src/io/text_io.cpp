@@ -4,29 +4,29 @@
 #include <charconv>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
+#include "angioforce/input_limits.hpp"
 #include "angioforce/io/scenario.hpp"
 
 namespace af::io_detail {
 
 std::string read_text_file(const std::filesystem::path& path) {
-  // a directory opens as a stream on Linux; say what it is instead of reading nothing
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    throw InputError(path.string() + ": cannot open: is a directory");
+  return read_regular_file<InputError>(path);
+}
+
+void check_json_depth(std::string_view text, const std::string& name, int max_depth) {
+  const std::size_t at = json_too_deep_at(text, max_depth);
+  if (at == std::string_view::npos) return;
+  std::size_t line = 1;
+  std::size_t line_start = 0;
+  for (std::size_t i = 0; i < at; ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      line_start = i + 1;
+    }
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    throw InputError(path.string() +
-                     ": cannot open: " + (err != 0 ? std::strerror(err) : "unknown error"));
-  }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError(path.string() + ": read error");
-  return ss.str();
+  throw InputError(name + ":" + std::to_string(line) + ":" + std::to_string(at - line_start + 1) +
+                   ": JSON nested deeper than " + std::to_string(max_depth) + " levels");
 }
 
 namespace {
@@ -68,6 +68,7 @@ std::string strip_nlohmann_prefix(std::string msg) {
 }  // namespace
 
 nlohmann::json parse_json_text(const std::string& text, const std::string& name) {
+  check_json_depth(text, name);
   nlohmann::json root;
   PositionSax sax(root, false);
   if (nlohmann::json::sax_parse(text, &sax)) return root;
@@ -143,6 +144,12 @@ std::string format_double(double v) {
   return shortest;
 }
 
-std::string quoted(std::string_view s) { return nlohmann::json(std::string(s)).dump(); }
+std::string quoted(std::string_view s) {
+  return nlohmann::json(excerpt(s)).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+std::string shown(const nlohmann::json& v) {
+  return excerpt(v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+}
 
 }  // namespace af::io_detail

@@ -48,7 +48,8 @@ FusionWeights load_weights_json(const std::string& path) {
       throw InputError(at + "unknown key weights." + name + " (known: " + known_components() + ")");
     }
     if (!value.is_number() || !std::isfinite(value.get<double>())) {
-      throw InputError(at + "weights." + name + " = " + value.dump() + " must be a finite number");
+      throw InputError(at + "weights." + name + " = " + io_detail::shown(value) +
+                       " must be a finite number");
     }
     w[c] = value.get<double>();
     present[c] = true;
@@ -63,14 +64,16 @@ FusionWeights load_weights_json(const std::string& path) {
         const int c = component_index(name);
         if (c < 0) throw InputError(at + "unknown key used." + name);
         if (!value.is_boolean()) {
-          throw InputError(at + "used." + name + " = " + value.dump() + " must be true or false");
+          throw InputError(at + "used." + name + " = " + io_detail::shown(value) +
+                           " must be true or false");
         }
         used[c] = value.get<bool>();
       }
     } else if (uit->is_array()) {
       for (const auto& value : *uit) {
         const int c = value.is_string() ? component_index(value.get<std::string>()) : -1;
-        if (c < 0) throw InputError(at + "used: " + value.dump() + " is not a component name");
+        if (c < 0)
+          throw InputError(at + "used: " + io_detail::shown(value) + " is not a component name");
         used[c] = true;
       }
     } else {

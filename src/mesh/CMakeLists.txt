@@ -1,13 +1,12 @@
 # CT anatomy (issue 3): surface/centerline readers, clean-up, signed distance field, MeshLumen.
 find_package(pugixml REQUIRED)
-find_package(tinyobjloader REQUIRED)
 # the reader sources are listed once so that tests/mesh can compile them again with sanitizers
 set(AF_MESH_READER_SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/readers.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/vtp.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/surface.cpp
     CACHE INTERNAL "mesh reader sources")
-set(AF_MESH_READER_DEPS pugixml::pugixml ZLIB::ZLIB tinyobjloader::tinyobjloader_double
+set(AF_MESH_READER_DEPS pugixml::pugixml ZLIB::ZLIB
     CACHE INTERNAL "mesh reader dependencies")
 af_module(mesh
   SOURCES readers.cpp vtp.cpp surface.cpp distance.cpp sdf.cpp centerline.cpp mesh_lumen.cpp

@@ -1,16 +1,20 @@
 // Surface and centerline readers: STL (hand-written: the format is 20 lines of logic and the
-// binary/ASCII detection must be stricter than most libraries are), OBJ (tinyobjloader), CSV.
-#include <tiny_obj_loader.h>
-
+// binary/ASCII detection must be stricter than most libraries are), OBJ (hand-written: only
+// `v` and `f` matter, and tinyobjloader reads "nan" as 0, wraps huge indices, opens `mtllib`
+// files and ear-clips polygons in quadratic time), CSV.
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
+#include "angioforce/input_limits.hpp"
 #include "angioforce/mesh/polydata.hpp"
 #include "angioforce/mesh/surface.hpp"
 
@@ -20,12 +24,15 @@ namespace {
 std::string fname(const std::filesystem::path& p) { return p.string(); }
 
 std::string read_all(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw MeshError(fname(path) + ": cannot open file: " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw MeshError(fname(path) + ": read error");
-  return ss.str();
+  return read_regular_file<MeshError>(path);
+}
+
+// a token or line quoted in a message, cut to 60 bytes
+std::string q(std::string_view s) {
+  std::string out(1, '"');
+  out += excerpt(s);
+  out += '"';
+  return out;
 }
 
 std::string lower_ext(const std::filesystem::path& p) {
@@ -113,13 +120,13 @@ TriangleMesh parse_ascii_stl(const std::filesystem::path& path, const std::strin
     if (!next_token(tok)) fail("file ends inside a facet (truncated)");
     char* end = nullptr;
     const double v = std::strtod(tok.c_str(), &end);
-    if (end == tok.c_str() || *end != '\0') fail("expected a number, found \"" + tok + "\"");
+    if (end == tok.c_str() || *end != '\0') fail("expected a number, found " + q(tok));
     return v;
   };
   auto expect = [&](const char* word) {
     std::string tok;
     if (!next_token(tok)) fail(std::string("file ends before \"") + word + "\" (truncated)");
-    if (tok != word) fail(std::string("expected \"") + word + "\", found \"" + tok + "\"");
+    if (tok != word) fail(std::string("expected \"") + word + "\", found " + q(tok));
   };
   std::string tok;
   bool in_solid = false;
@@ -143,7 +150,7 @@ TriangleMesh parse_ascii_stl(const std::filesystem::path& path, const std::strin
       for (;;) {
         if (!next_token(tok)) fail("file ends inside a facet (truncated)");
         if (tok == "endloop") break;
-        if (tok != "vertex") fail("expected \"vertex\" or \"endloop\", found \"" + tok + "\"");
+        if (tok != "vertex") fail("expected \"vertex\" or \"endloop\", found " + q(tok));
         const double x = number(), y = number(), z = number();
         poly.push_back(static_cast<int>(m.vertices.size()));
         m.vertices.emplace_back(x, y, z);
@@ -154,7 +161,7 @@ TriangleMesh parse_ascii_stl(const std::filesystem::path& path, const std::strin
         m.triangles.push_back({poly[0], poly[k], poly[k + 1]});
       }
     } else {
-      fail("unexpected \"" + tok + "\"");
+      fail("unexpected " + q(tok));
     }
   }
   if (in_solid) fail("missing \"endsolid\" (truncated)");
@@ -195,46 +202,99 @@ TriangleMesh read_stl(const std::filesystem::path& path) {
 }
 
 TriangleMesh read_obj(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw MeshError(fname(path) + ": cannot open file");
-  tinyobj::ObjReaderConfig cfg;
-  cfg.triangulate = true;
-  cfg.vertex_color = false;
-  tinyobj::ObjReader reader;
-  if (!reader.ParseFromFile(path.string(), cfg)) {
-    std::string err = reader.Error();
-    while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
-    std::replace(err.begin(), err.end(), '\n', ' ');
-    throw MeshError(fname(path) + ": OBJ: " + (err.empty() ? "parse error" : err));
-  }
-  const auto& attrib = reader.GetAttrib();
+  const std::string data = read_all(path);
   TriangleMesh m;
-  const std::size_t nv = attrib.vertices.size() / 3;
-  m.vertices.reserve(nv);
-  for (std::size_t i = 0; i < nv; ++i) {
-    m.vertices.emplace_back(attrib.vertices[3 * i], attrib.vertices[3 * i + 1],
-                            attrib.vertices[3 * i + 2]);
-  }
-  for (const auto& shape : reader.GetShapes()) {
-    const auto& idx = shape.mesh.indices;
-    std::size_t off = 0;
-    for (const unsigned char fv : shape.mesh.num_face_vertices) {
-      if (fv == 3) {
-        std::array<int, 3> t{};
-        for (int k = 0; k < 3; ++k) {
-          const int vi = idx[off + k].vertex_index;
-          if (vi < 0 || static_cast<std::size_t>(vi) >= nv) {
-            throw MeshError(fname(path) + ": OBJ face refers to vertex " + std::to_string(vi + 1) +
-                            " of " + std::to_string(nv));
-          }
-          t[k] = vi;
+  struct Face {
+    std::size_t line;
+    std::size_t first;  // into `refs`
+    std::size_t count;
+  };
+  std::vector<Face> faces;
+  std::vector<long long> refs;  // 0-based vertex indices, resolved
+  std::size_t line_no = 0;
+  auto fail = [&](const std::string& what) -> void {
+    throw MeshError(fname(path) + ":" + std::to_string(line_no) + ": OBJ: " + what);
+  };
+  auto is_blank = [](char ch) { return ch == ' ' || ch == '\t' || ch == '\r'; };
+  std::size_t pos = 0;
+  while (pos < data.size()) {
+    ++line_no;
+    std::size_t eol = data.find('\n', pos);
+    if (eol == std::string::npos) eol = data.size();
+    const std::string_view line(data.data() + pos, eol - pos);
+    pos = eol + 1;
+    // tokens of the line, up to a comment
+    std::size_t i = 0;
+    auto next = [&]() -> std::string_view {
+      while (i < line.size() && is_blank(line[i])) ++i;
+      if (i >= line.size() || line[i] == '#') return {};
+      const std::size_t start = i;
+      while (i < line.size() && !is_blank(line[i]) && line[i] != '#') ++i;
+      return line.substr(start, i - start);
+    };
+    const std::string_view key = next();
+    if (key == "v") {
+      double xyz[3];
+      for (double& c : xyz) {
+        std::string_view tok = next();
+        if (tok.size() > 1 && tok.front() == '+') tok.remove_prefix(1);
+        if (tok.empty()) fail("vertex needs 3 coordinates (v x y z)");
+        const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), c);
+        if (ptr != tok.data() + tok.size() ||
+            (ec != std::errc() && ec != std::errc::result_out_of_range)) {
+          fail("expected a number, found " + q(tok));
         }
-        m.triangles.push_back(t);
+        if (ec == std::errc::result_out_of_range || !std::isfinite(c)) {
+          fail("vertex " + std::to_string(m.vertices.size() + 1) + " has a non-finite coordinate " +
+               q(tok));
+        }
       }
-      off += fv;
+      m.vertices.emplace_back(xyz[0], xyz[1], xyz[2]);
+    } else if (key == "f") {
+      Face f{line_no, refs.size(), 0};
+      for (std::string_view tok = next(); !tok.empty(); tok = next()) {
+        // v, v/vt, v//vn or v/vt/vn: only v matters
+        const std::string_view v = tok.substr(0, tok.find('/'));
+        long long idx = 0;
+        const auto [ptr, ec] = std::from_chars(v.data(), v.data() + v.size(), idx);
+        if (ptr != v.data() + v.size() || v.empty() ||
+            (ec != std::errc() && ec != std::errc::result_out_of_range)) {
+          fail("expected a vertex index, found " + q(tok));
+        }
+        // negative indices count back from the last vertex read so far
+        const long long n_read = static_cast<long long>(m.vertices.size());
+        if (ec == std::errc::result_out_of_range || idx == 0 || (idx < 0 && -idx > n_read)) {
+          fail("face refers to vertex " + excerpt(v) + " of " + std::to_string(n_read) +
+               " read so far");
+        }
+        refs.push_back(idx > 0 ? idx - 1 : n_read + idx);
+        ++f.count;
+      }
+      if (f.count < 3) fail("face with fewer than 3 vertices");
+      faces.push_back(f);
+    }
+    // every other statement (vt, vn, g, o, s, usemtl, mtllib, l, ...) is not needed: materials
+    // are never opened
+  }
+  const long long nv = static_cast<long long>(m.vertices.size());
+  if (nv > std::numeric_limits<int>::max()) {
+    throw MeshError(fname(path) + ": OBJ has more vertices than the reader can index");
+  }
+  for (const Face& f : faces) {
+    for (std::size_t k = 0; k < f.count; ++k) {
+      if (refs[f.first + k] >= nv) {
+        line_no = f.line;
+        fail("face refers to vertex " + std::to_string(refs[f.first + k] + 1) + " of " +
+             std::to_string(nv));
+      }
+    }
+    // fan from the first vertex: linear time, exact for the convex polygons exporters write
+    for (std::size_t k = 1; k + 1 < f.count; ++k) {
+      m.triangles.push_back({static_cast<int>(refs[f.first]), static_cast<int>(refs[f.first + k]),
+                             static_cast<int>(refs[f.first + k + 1])});
     }
   }
   if (m.triangles.empty()) throw MeshError(fname(path) + ": OBJ has no faces");
-  check_finite(path, m);
   return m;
 }
 
@@ -323,7 +383,13 @@ Polylines read_centerline(const std::filesystem::path& path) {
       std::vector<double> rad;
       for (int i : line) {
         pts.push_back(pd.points[i]);
-        if (r) rad.push_back((*r)[i]);
+        if (r) {
+          if (!std::isfinite((*r)[i])) {
+            throw MeshError(fname(path) + ": point " + std::to_string(i) +
+                            " has a non-finite radius");
+          }
+          rad.push_back((*r)[i]);
+        }
       }
       out.lines.push_back(std::move(pts));
       if (r) out.radius.push_back(std::move(rad));
@@ -336,8 +402,7 @@ Polylines read_centerline(const std::filesystem::path& path) {
                     "\" (expected .vtp or .csv)");
   }
   // csv: x,y,z,radius[,line]; a first row that does not parse as numbers is a header
-  std::ifstream in(path);
-  if (!in) throw MeshError(fname(path) + ": cannot open file: " + std::strerror(errno));
+  std::istringstream in(read_all(path));
   std::string row;
   int line_no = 0;
   long current_id = 0;
@@ -363,8 +428,7 @@ Polylines read_centerline(const std::filesystem::path& path) {
     }
     if (!numeric) {
       if (!have_line && out.lines.empty()) continue;  // header
-      throw MeshError(fname(path) + ":" + std::to_string(line_no) + ": not a number in \"" + row +
-                      "\"");
+      throw MeshError(fname(path) + ":" + std::to_string(line_no) + ": not a number in " + q(row));
     }
     if (vals.size() != 4 && vals.size() != 5) {
       throw MeshError(fname(path) + ":" + std::to_string(line_no) + ": expected 4 or 5 columns " +

@@ -6,13 +6,17 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <pugixml.hpp>
 #include <sstream>
 
+#include "angioforce/input_limits.hpp"
 #include "angioforce/mesh/polydata.hpp"
 #include "angioforce/mesh/surface.hpp"
 
@@ -33,6 +37,17 @@ struct Ctx {
 [[noreturn]] void fail(const Ctx& c, const std::string& what) {
   throw MeshError(c.file + ": " + what);
 }
+
+// a * b, or nullopt when the product does not fit in size_t
+std::optional<std::size_t> mul(std::size_t a, std::size_t b) {
+  std::size_t r = 0;
+  if (__builtin_mul_overflow(a, b, &r)) return std::nullopt;
+  return r;
+}
+
+// deflate expands at most 1032:1 (zlib's documented limit), so a block of `csize` compressed
+// bytes can never hold more than this many bytes
+constexpr std::uint64_t kMaxInflateRatio = 1032;
 
 int type_size(const std::string& t) {
   if (t == "Int8" || t == "UInt8") return 1;
@@ -162,8 +177,10 @@ void convert(const Ctx& c, const std::string& type, const char* p, std::size_t c
 }
 
 // decodes a binary block stream (header + data, compressed or not) into the array's raw bytes;
-// `avail` is how many bytes the stream has
-std::string decode_stream(const Ctx& c, const std::string& name, const char* p, std::size_t avail) {
+// `avail` is how many bytes the stream has, `needed` how many bytes the array's declared values
+// take (an upper bound on what is decompressed, checked before allocating)
+std::string decode_stream(const Ctx& c, const std::string& name, const char* p, std::size_t avail,
+                          std::uint64_t needed) {
   const int hb = c.header_bytes;
   std::string raw;
   if (!c.compressed) {
@@ -186,6 +203,32 @@ std::string decode_stream(const Ctx& c, const std::string& name, const char* p, 
     fail(c, "array \"" + name + "\": compression header says " + std::to_string(nblocks) +
                 " blocks, more than the data holds (truncated or corrupt)");
   }
+  // the decompressed size the header declares, before any allocation: at most what the
+  // declared values need, and at most what the compressed bytes can inflate to
+  const std::uint64_t last_usize = last_size != 0 ? last_size : block_size;
+  std::uint64_t total = 0;
+  std::uint64_t total_csize = 0;
+  if (nblocks > 0 && (__builtin_mul_overflow(nblocks - 1, block_size, &total) ||
+                      __builtin_add_overflow(total, last_usize, &total))) {
+    total = ~std::uint64_t(0);
+  }
+  for (std::uint64_t b = 0; b < nblocks; ++b) {
+    if (__builtin_add_overflow(total_csize, read_uint(c, p + (3 + b) * hb, hb), &total_csize) ||
+        total_csize > avail) {
+      break;  // the block loop below names the block that overruns
+    }
+  }
+  if (total > needed) {
+    fail(c, "array \"" + name + "\": compression header declares " + std::to_string(total) +
+                " bytes, more than the " + std::to_string(needed) +
+                " its declared values take (corrupt)");
+  }
+  if (total > total_csize * kMaxInflateRatio + 1024) {
+    fail(c, "array \"" + name + "\": compression header declares " + std::to_string(total) +
+                " bytes, more than its " + std::to_string(total_csize) +
+                " compressed bytes can hold (corrupt)");
+  }
+  raw.reserve(static_cast<std::size_t>(total));
   std::size_t off = 3 * hb + nblocks * hb;
   for (std::uint64_t b = 0; b < nblocks; ++b) {
     const std::uint64_t csize = read_uint(c, p + (3 + b) * hb, hb);
@@ -195,8 +238,10 @@ std::string decode_stream(const Ctx& c, const std::string& name, const char* p, 
                   std::to_string(csize) + " bytes but only " + std::to_string(avail - off) +
                   " follow (truncated)");
     }
-    if (usize > (std::uint64_t(1) << 34)) {
-      fail(c, "array \"" + name + "\": implausible block size " + std::to_string(usize));
+    if (usize > csize * kMaxInflateRatio + 1024) {
+      fail(c, "array \"" + name + "\": zlib block " + std::to_string(b) + " of " +
+                  std::to_string(csize) + " bytes cannot hold the " + std::to_string(usize) +
+                  " bytes its header declares (corrupt)");
     }
     const std::size_t start = raw.size();
     raw.resize(start + usize);
@@ -230,12 +275,23 @@ std::vector<double> read_array(const Ctx& c, const pugi::xml_node& da, std::size
     fail(c, "array \"" + name + "\" has " + std::to_string(n_comp) + " components, expected " +
                 std::to_string(n_comp_expected));
   }
-  const std::size_t count = n_tuples * static_cast<std::size_t>(n_comp);
+  const auto count_or = mul(n_tuples, static_cast<std::size_t>(n_comp));
+  if (!count_or) {
+    fail(c, "array \"" + name + "\": " + std::to_string(n_tuples) + " tuples of " +
+                std::to_string(n_comp) + " components overflow the size arithmetic");
+  }
+  const std::size_t count = *count_or;
+  const std::size_t ts = type_size(type);
+  // bytes the declared values take (saturated: compared with what the file holds, never
+  // allocated)
+  const std::uint64_t needed = mul(count, ts).value_or(~std::size_t(0));
   std::vector<double> out;
   if (format == "ascii") {
     const char* s = da.child_value();
     char* end = nullptr;
-    out.reserve(count);
+    // every value takes at least two characters: reserve what the text can hold, not what
+    // the count declares
+    out.reserve(std::min(count, std::strlen(s) / 2 + 1));
     for (;;) {
       while (*s && std::isspace(static_cast<unsigned char>(*s))) ++s;
       if (!*s) break;
@@ -258,7 +314,7 @@ std::vector<double> read_array(const Ctx& c, const pugi::xml_node& da, std::size
     if (!base64_decode(s, std::strlen(s), bytes)) {
       fail(c, "array \"" + name + "\": invalid base64 data");
     }
-    raw = decode_stream(c, name, bytes.data(), bytes.size());
+    raw = decode_stream(c, name, bytes.data(), bytes.size(), needed);
   } else if (format == "appended") {
     if (!c.has_appended) fail(c, "array \"" + name + "\" is appended but there is no AppendedData");
     const std::size_t offset = da.attribute("offset").as_ullong(~0ull);
@@ -273,15 +329,14 @@ std::vector<double> read_array(const Ctx& c, const pugi::xml_node& da, std::size
       if (!base64_decode(c.appended.data() + offset, stop - offset, bytes)) {
         fail(c, "array \"" + name + "\": invalid base64 appended data");
       }
-      raw = decode_stream(c, name, bytes.data(), bytes.size());
+      raw = decode_stream(c, name, bytes.data(), bytes.size(), needed);
     } else {
-      raw = decode_stream(c, name, c.appended.data() + offset, c.appended.size() - offset);
+      raw = decode_stream(c, name, c.appended.data() + offset, c.appended.size() - offset, needed);
     }
   } else {
     fail(c, "array \"" + name + "\": unknown format \"" + format + "\"");
   }
-  const std::size_t ts = type_size(type);
-  if (raw.size() < count * ts) {
+  if (raw.size() / ts < count) {
     fail(c, "array \"" + name + "\" holds " + std::to_string(raw.size() / ts) +
                 " values, expected " + std::to_string(count));
   }
@@ -305,26 +360,32 @@ void read_cells(const Ctx& c, const pugi::xml_node& piece, const char* tag, std:
   const pugi::xml_node off_node = find_array(cells, "offsets");
   if (!conn_node || !off_node) fail(c, std::string(tag) + ": needs connectivity and offsets");
   const std::vector<double> offsets = read_array(c, off_node, n_cells, 1);
-  const std::size_t n_conn = offsets.empty() ? 0 : static_cast<std::size_t>(offsets.back());
-  if (offsets.back() < 0) fail(c, std::string(tag) + ": negative offset");
+  // offsets: integers, non-decreasing from 0; the last is the connectivity's length
+  double prev_off = 0;
+  for (std::size_t i = 0; i < n_cells; ++i) {
+    const double o = offsets[i];
+    if (!(o >= prev_off) || o != std::floor(o) || o > double(std::uint64_t(1) << 53)) {
+      fail(c, std::string(tag) + ": offset " + std::to_string(i) +
+                  " is not an integer at least the previous one");
+    }
+    prev_off = o;
+  }
+  const std::size_t n_conn = static_cast<std::size_t>(offsets.back());
   const std::vector<double> conn = read_array(c, conn_node, n_conn, 1);
   std::size_t prev = 0;
   for (std::size_t i = 0; i < n_cells; ++i) {
-    const double o = offsets[i];
-    if (o < double(prev) || o > double(n_conn)) {
-      fail(c, std::string(tag) + ": offsets are not increasing at cell " + std::to_string(i));
-    }
+    const std::size_t o = static_cast<std::size_t>(offsets[i]);
     std::vector<int> cell;
-    for (std::size_t k = prev; k < static_cast<std::size_t>(o); ++k) {
-      if (conn[k] < 0 || conn[k] >= double(n_points)) {
+    cell.reserve(o - prev);
+    for (std::size_t k = prev; k < o; ++k) {
+      if (!(conn[k] >= 0 && conn[k] < double(n_points)) || conn[k] != std::floor(conn[k])) {
         fail(c, std::string(tag) + ": cell " + std::to_string(i) + " refers to point " +
-                    std::to_string(static_cast<long long>(conn[k])) + " of " +
-                    std::to_string(n_points));
+                    std::to_string(conn[k]) + " of " + std::to_string(n_points));
       }
       cell.push_back(point_base + static_cast<int>(conn[k]));
     }
     out.push_back(std::move(cell));
-    prev = static_cast<std::size_t>(o);
+    prev = o;
   }
 }
 
@@ -333,14 +394,7 @@ void read_cells(const Ctx& c, const pugi::xml_node& piece, const char* tag, std:
 PolyData read_vtp(const std::filesystem::path& path) {
   Ctx c;
   c.file = path.string();
-  std::string data;
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw MeshError(c.file + ": cannot open file: " + std::strerror(errno));
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    data = ss.str();
-  }
+  std::string data = read_regular_file<MeshError>(path);
   // cut the appended block out before XML parsing: raw appended data is not XML
   const std::size_t app = data.find("<AppendedData");
   if (app != std::string::npos) {
@@ -402,6 +456,10 @@ PolyData read_vtp(const std::filesystem::path& path) {
     const long long nl = piece.attribute("NumberOfLines").as_llong(0);
     const long long npoly = piece.attribute("NumberOfPolys").as_llong(0);
     if (np < 0 || nl < 0 || npoly < 0) fail(c, "Piece without valid NumberOfPoints");
+    // point indices are int: the pieces together hold at most INT_MAX points
+    if (np > std::numeric_limits<int>::max() - static_cast<long long>(pd.points.size())) {
+      fail(c, "Piece declares " + std::to_string(np) + " points, more than the reader can index");
+    }
     const int base = static_cast<int>(pd.points.size());
     if (np > 0) {
       const pugi::xml_node da = piece.child("Points").child("DataArray");

@@ -10,8 +10,10 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <span>
 #include <stdexcept>
 
+#include "angioforce/input_limits.hpp"
 #include "angioforce/runtime/safety.hpp"
 #include "scene.hpp"
 
@@ -167,10 +169,10 @@ void RecordWriter::flush() {
 }
 
 Recording read_recording(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot open recording '" + path + "'");
-  const std::vector<unsigned char> data((std::istreambuf_iterator<char>(f)),
-                                        std::istreambuf_iterator<char>());
+  // regular files only, at most 4 GiB, so that /dev/zero or a FIFO is an error, not a hang
+  const std::string bytes = read_regular_file<std::runtime_error>(path, std::size_t(4) << 30);
+  const std::span<const unsigned char> data(reinterpret_cast<const unsigned char*>(bytes.data()),
+                                            bytes.size());
   if (data.size() < 8 || std::memcmp(data.data(), kMagic, 8) != 0)
     throw std::runtime_error(path + ": not an angioforce recording (bad magic)");
   Recording rec;
@@ -206,8 +208,12 @@ Recording read_recording(const std::string& path) {
       case RecordType::kScene: {
         Recording::Scene s;
         s.json.assign(payload, payload + len);
-        const auto j = nlohmann::json::parse(s.json, nullptr, false);
-        if (j.is_discarded() || !j.contains("generation")) {
+        // bounded nesting first: replay copies and dumps the scene recursively
+        const bool too_deep = json_too_deep_at(s.json) != std::string::npos;
+        const auto j =
+            too_deep ? nlohmann::json(nullptr) : nlohmann::json::parse(s.json, nullptr, false);
+        if (too_deep || j.is_discarded() || !j.is_object() || !j.contains("generation") ||
+            !j["generation"].is_number_unsigned()) {
           stop("scene record is not valid JSON");
           pos = data.size();
           continue;

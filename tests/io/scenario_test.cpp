@@ -1,6 +1,7 @@
 #include "angioforce/io/scenario.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <set>
@@ -352,6 +353,60 @@ TEST(Scenario, MeshVesselKeysGoToTheMeshModuleWithPathsFromTheScenarioDir) {
   // the mesh module, not the scenario loader, judges its keys
   const std::string msg = error_of([&] { load_scenario(path, {"vessel.surfce=x"}); });
   EXPECT_EQ(msg.rfind(path + ": vessel.surfce is not a key of a mesh vessel", 0), 0u) << msg;
+}
+
+}  // namespace
+}  // namespace af
+
+namespace af {
+namespace {
+
+using test::error_of;
+using test::TempDir;
+using test::write_file;
+
+TEST(Scenario, DeepNestingIsAnErrorNotACrash) {
+  TempDir dir;
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  // nested at the top, and inside "$schema" (which is dumped when it is not a string)
+  const std::string top = write_file(dir.file("deep.json"), deep);
+  EXPECT_EQ(error_of([&] { load_scenario(top); }),
+            top + ":1:65: JSON nested deeper than 64 levels");
+  const std::string schema = write_file(dir.file("schema.json"), "{\n  \"$schema\": " + deep + "}");
+  EXPECT_EQ(error_of([&] { load_scenario(schema); }),
+            schema + ":2:77: JSON nested deeper than 64 levels");
+  // brackets inside strings do not count; 64 levels are accepted by the reader
+  const std::string ok = write_file(
+      dir.file("ok.json"), "{\"$schema\": \"" + std::string(1000, '[') +
+                               "\", \"x\": " + std::string(63, '[') + std::string(63, ']') + "}");
+  EXPECT_EQ(error_of([&] { load_scenario(ok); }).find("nested"), std::string::npos);
+  EXPECT_EQ(error_of([&] { load_scenario("bend", {"sim.dt_s=" + deep}); }),
+            "--set sim.dt_s:1:65: JSON nested deeper than 64 levels");
+}
+
+TEST(Scenario, SpecialAndHugeFilesAreRefused) {
+  TempDir dir;
+  const std::string zero = dir.file("zero.json");
+  std::filesystem::create_symlink("/dev/zero", zero);
+  EXPECT_EQ(error_of([&] { load_scenario(zero); }),
+            zero + ": cannot read: is a character device, not a regular file");
+  const std::string fifo = dir.file("fifo.json");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(error_of([&] { load_scenario(fifo); }),
+            fifo + ": cannot read: is a FIFO, not a regular file");
+  const std::string big = write_file(dir.file("big.json"), "{}");
+  std::filesystem::resize_file(big, (std::size_t(256) << 20) + 1);
+  EXPECT_EQ(error_of([&] { load_scenario(big); }),
+            big + ": file is larger than the limit of 256 MiB");
+}
+
+TEST(Scenario, MessagesQuoteAtMost60BytesOfAValue) {
+  const std::string long_text(1 << 20, 'x');
+  const std::string msg = error_of([&] { load_scenario("bend", {"sim.dt_s=" + long_text}); });
+  EXPECT_NE(msg.find("sim.dt_s = \"" + std::string(59, 'x') + "... must be a number"),
+            std::string::npos)
+      << msg.substr(0, 300);
+  EXPECT_LT(msg.size(), 300u) << msg.substr(0, 300);
 }
 
 }  // namespace

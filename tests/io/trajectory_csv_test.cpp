@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/io/trace.hpp"
 #include "io_test_util.hpp"
 
 namespace af {
@@ -63,6 +65,20 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(TrajectoryCsv, MissingFileIsAClearError) {
   EXPECT_EQ(error_of([] { load_trajectory_csv("/nonexistent/t.csv"); }),
             "/nonexistent/t.csv: cannot open: No such file or directory");
+}
+
+TEST(TrajectoryCsv, SpecialFilesAreRefused) {
+  TempDir dir;
+  const std::string zero = dir.file("zero.csv");
+  std::filesystem::create_symlink("/dev/zero", zero);
+  EXPECT_EQ(error_of([&] { load_trajectory_csv(zero); }),
+            zero + ": cannot read: is a character device, not a regular file");
+  const std::string fifo = dir.file("fifo.csv");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(error_of([&] { load_trajectory_csv(fifo); }),
+            fifo + ": cannot read: is a FIFO, not a regular file");
+  EXPECT_EQ(error_of([&] { read_trace_csv(fifo); }),
+            fifo + ": cannot read: is a FIFO, not a regular file");
 }
 
 }  // namespace

@@ -59,5 +59,17 @@ TEST(WeightsJson, BadContentNamesFileAndKey) {
             std::string::npos);
 }
 
+TEST(WeightsJson, DeepNestingAndSpecialFilesAreClearErrors) {
+  TempDir dir;
+  const std::string deep =
+      write_file(dir.file("deep.json"), "{\"weights\": " + std::string(100000, '[') + "}");
+  EXPECT_EQ(error_of([&] { load_weights_json(deep); }),
+            deep + ":1:76: JSON nested deeper than 64 levels");
+  const std::string zero = dir.file("zero.json");
+  std::filesystem::create_symlink("/dev/zero", zero);
+  EXPECT_EQ(error_of([&] { load_weights_json(zero); }),
+            zero + ": cannot read: is a character device, not a regular file");
+}
+
 }  // namespace
 }  // namespace af

@@ -1,6 +1,5 @@
 # CT anatomy tests (issue 3).
 find_package(pugixml REQUIRED)
-find_package(tinyobjloader REQUIRED)
 af_test(mesh_readers_test SOURCES readers_test.cpp DEPS af_mesh)
 
 # the same reader tests on reader sources compiled with AddressSanitizer + UBSan, part of the

@@ -2,6 +2,7 @@
 // counts of its README, and bad input that must fail with the file and the problem named.
 // Compiled twice: into mesh_readers_test and, with ASan/UBSan, into mesh_readers_asan_test.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include <cmath>
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <limits>
 
+#include "angioforce/input_limits.hpp"
 #include "angioforce/mesh/polydata.hpp"
 #include "angioforce/mesh/surface.hpp"
 
@@ -25,9 +27,7 @@ fs::path tmp_dir() {
   return d;
 }
 
-std::string shared(const std::string& rel) {
-  return std::string(AF_DATA_DIR) + "/vessels/" + rel;
-}
+std::string shared(const std::string& rel) { return std::string(AF_DATA_DIR) + "/vessels/" + rel; }
 
 // an open tube along z: n_around x n_along quads split into triangles, wound so that normals
 // point into the tube (the shared data's convention) unless `outward`
@@ -436,6 +436,263 @@ TEST(BadInput, MissingFileAndUnknownFormat) {
             std::string::npos);
   EXPECT_NE(error_of([&] { read_surface("x.ply"); }).find("unknown surface format"),
             std::string::npos);
+}
+
+// --- hostile input: sizes that overflow, zlib bombs, special files, non-finite OBJ values ---
+
+// a minimal VTP with `np` declared points and the Points array given as `array_xml`
+std::string vtp_with(const std::string& piece_attrs, const std::string& points_xml,
+                     const std::string& extra = "", const std::string& file_attrs = "") {
+  return "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" "
+         "byte_order=\"LittleEndian\"" +
+         file_attrs + ">\n<PolyData>\n<Piece " + piece_attrs + ">\n<Points>" + points_xml +
+         "</Points>\n" + extra + "</Piece>\n</PolyData>\n</VTKFile>\n";
+}
+
+TEST(BadInput, VtpHugePointCountsAreRejectedInEveryEncoding) {
+  // 6148914691236517206 * 3 wraps to 2 in 64-bit size arithmetic; 768614336404564651 * 24
+  // bytes wraps to 8
+  const fs::path p = tmp_dir() / "huge.vtp";
+  for (const char* np : {"6148914691236517206", "768614336404564651", "3074457345618258603",
+                         "9223372036854775807", "2147483648"}) {
+    SCOPED_TRACE(np);
+    write_file(p, vtp_with(std::string("NumberOfPoints=\"") + np + "\"",
+                           "<DataArray type=\"Float64\" NumberOfComponents=\"3\" "
+                           "format=\"ascii\">0 0 0 1 1 1</DataArray>"));
+    const std::string e = error_of([&] { read_vtp(p); });
+    EXPECT_NE(e.find("huge.vtp: Piece declares"), std::string::npos) << e;
+  }
+  // the same counts on the cells, in ascii, inline binary and appended (raw and base64) data
+  using F = VtpWriteOptions::Format;
+  for (F format : {F::kAscii, F::kBinaryInline, F::kAppendedRaw, F::kAppendedBase64}) {
+    for (bool compress : {false, true}) {
+      if (format == F::kAscii && compress) continue;
+      VtpWriteOptions opt;
+      opt.format = format;
+      opt.compress = compress;
+      write_vtp(p, sample_polydata(), opt);
+      const std::string good = read_file(p);
+      for (const char* n : {"6148914691236517206", "768614336404564651", "2305843009213693952"}) {
+        for (const char* attr : {"NumberOfPolys=\"2\"", "NumberOfLines=\"2\""}) {
+          std::string s = good;
+          const std::size_t at = s.find(attr);
+          ASSERT_NE(at, std::string::npos);
+          const std::string key(attr, std::strchr(attr, '=') - attr);
+          s.replace(at, std::strlen(attr), key + "=\"" + n + "\"");
+          write_file(p, s);
+          SCOPED_TRACE(std::string(n) + " " + key + " format " +
+                       std::to_string(static_cast<int>(format)) + (compress ? " zlib" : ""));
+          const std::string e = error_of([&] { read_vtp(p); });
+          EXPECT_EQ(e.rfind(p.string() + ": ", 0), 0u) << e;
+          EXPECT_TRUE(e.find("expected") != std::string::npos ||
+                      e.find("more than") != std::string::npos ||
+                      e.find("overflow") != std::string::npos)
+              << e;
+        }
+      }
+    }
+  }
+}
+
+TEST(BadInput, VtpOffsetsAndConnectivityMustBeIntegersInRange) {
+  const std::string pts =
+      "<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">0 0 0 1 0 0 0 1 "
+      "0</DataArray>";
+  const fs::path p = tmp_dir() / "cells.vtp";
+  auto polys = [](const std::string& conn, const std::string& offs) {
+    return "<Polys><DataArray type=\"Float64\" Name=\"connectivity\" format=\"ascii\">" + conn +
+           "</DataArray><DataArray type=\"Float64\" Name=\"offsets\" format=\"ascii\">" + offs +
+           "</DataArray></Polys>";
+  };
+  write_file(p, vtp_with("NumberOfPoints=\"3\" NumberOfPolys=\"1\"", pts, polys("0 1 2", "3")));
+  EXPECT_EQ(read_vtp(p).polys.size(), 1u);
+  for (const auto& [conn, offs] :
+       std::vector<std::pair<std::string, std::string>>{{"0 1 2", "1e300"},
+                                                        {"0 1 2", "nan"},
+                                                        {"0 1 2", "-3"},
+                                                        {"0 1 2", "2.5"},
+                                                        {"0 1 2", "18446744073709551616"},
+                                                        {"0 1 nan", "3"},
+                                                        {"0 1 1e300", "3"},
+                                                        {"0 1 -1", "3"},
+                                                        {"0 1 1.5", "3"}}) {
+    SCOPED_TRACE(conn + " / " + offs);
+    write_file(p, vtp_with("NumberOfPoints=\"3\" NumberOfPolys=\"1\"", pts, polys(conn, offs)));
+    const std::string e = error_of([&] { read_vtp(p); });
+    EXPECT_EQ(e.rfind(p.string() + ": ", 0), 0u) << e;
+  }
+}
+
+// a UInt64-header zlib stream of one block whose header declares `declared` bytes and whose
+// data inflates to `real` zero bytes
+std::string zlib_stream(std::uint64_t declared, std::size_t real) {
+  const std::string zeros(real, '\0');
+  uLongf cap = compressBound(static_cast<uLong>(real));
+  std::string z(cap, '\0');
+  compress(reinterpret_cast<Bytef*>(z.data()), &cap, reinterpret_cast<const Bytef*>(zeros.data()),
+           static_cast<uLong>(real));
+  z.resize(cap);
+  std::string s;
+  for (std::uint64_t v : {std::uint64_t(1), declared, std::uint64_t(0), std::uint64_t(z.size())}) {
+    for (int k = 0; k < 8; ++k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+  }
+  return s + z;
+}
+
+TEST(BadInput, VtpZlibBombIsRejectedBeforeAllocating) {
+  const fs::path p = tmp_dir() / "bomb.vtp";
+  auto file = [](const std::string& np, const std::string& stream) {
+    return "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" "
+           "byte_order=\"LittleEndian\" header_type=\"UInt64\" "
+           "compressor=\"vtkZLibDataCompressor\">\n<PolyData>\n<Piece NumberOfPoints=\"" +
+           np +
+           "\">\n<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" "
+           "format=\"appended\" offset=\"0\"/></Points>\n</Piece>\n</PolyData>\n"
+           "<AppendedData encoding=\"raw\">\n_" +
+           stream + "\n</AppendedData>\n</VTKFile>\n";
+  };
+  // 4 GB declared for 2 points (48 bytes): more than the points need
+  write_file(p, file("2", zlib_stream(std::uint64_t(4) << 30, 1 << 20)));
+  std::string e = error_of([&] { read_vtp(p); });
+  EXPECT_NE(e.find("bomb.vtp: array \"(unnamed)\": compression header declares 4294967296 "
+                   "bytes, more than the 48 its declared values take"),
+            std::string::npos)
+      << e;
+  // 200 million points need 4.8 GB; the 1 MiB of zeros compresses to about 1 KB, which can
+  // never inflate to 4.8 GB
+  write_file(p, file("200000000", zlib_stream(std::uint64_t(4800000000), 1 << 20)));
+  e = error_of([&] { read_vtp(p); });
+  EXPECT_NE(e.find("bomb.vtp: array \"(unnamed)\": compression header declares 4800000000 "
+                   "bytes, more than its"),
+            std::string::npos)
+      << e;
+  EXPECT_LT(fs::file_size(p), 12000u);
+}
+
+TEST(BadInput, SpecialFilesAreRefusedWithTheirName) {
+  const fs::path d = tmp_dir();
+  // /dev/zero behind each surface extension and as a centerline
+  for (const char* name : {"zero.stl", "zero.obj", "zero.vtp", "zero.csv"}) {
+    const fs::path link = d / name;
+    fs::remove(link);
+    fs::create_symlink("/dev/zero", link);
+    const std::string e = error_of([&] {
+      if (link.extension() == ".csv") {
+        read_centerline(link);
+      } else {
+        read_surface(link);
+      }
+    });
+    EXPECT_EQ(e, link.string() + ": cannot read: is a character device, not a regular file");
+  }
+  // a FIFO with no writer: refused at once, not waited on
+  const fs::path fifo = d / "fifo.stl";
+  fs::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(error_of([&] { read_surface(fifo); }),
+            fifo.string() + ": cannot read: is a FIFO, not a regular file");
+  EXPECT_EQ(error_of([&] { read_stl(d); }),
+            d.string() + ": cannot read: is a directory, not a regular file");
+  // a sparse file larger than the cap: refused from its size, without reading it
+  const fs::path big = d / "big.stl";
+  { std::ofstream(big) << "solid x\n"; }
+  fs::resize_file(big, kMaxInputFileBytes + 1);
+  EXPECT_EQ(error_of([&] { read_surface(big); }),
+            big.string() + ": file is larger than the limit of 256 MiB");
+}
+
+TEST(BadInput, ObjNonFiniteCoordinatesAreErrors) {
+  const fs::path p = tmp_dir() / "nan.obj";
+  for (const char* v :
+       {"v nan 0 0", "v 0 inf 0", "v 0 0 -inf", "v 1e999 0 0", "v 0 -nan 0", "v 0 0 infinity"}) {
+    SCOPED_TRACE(v);
+    write_file(p, std::string("v 0 0 0\nv 1 0 0\n") + v + "\nf 1 2 3\n");
+    const std::string e = error_of([&] { read_obj(p); });
+    EXPECT_EQ(e.rfind(p.string() + ":3: OBJ: vertex 3 has a non-finite coordinate", 0), 0u) << e;
+  }
+  write_file(p, "v 0 0 0\nv 1 0 zero\nf 1 2 3\n");
+  EXPECT_EQ(error_of([&] { read_obj(p); }),
+            p.string() + ":2: OBJ: expected a number, found \"zero\"");
+  write_file(p, "v 0 0 0\nv 1 0\nf 1 2 3\n");
+  EXPECT_EQ(error_of([&] { read_obj(p); }),
+            p.string() + ":2: OBJ: vertex needs 3 coordinates (v x y z)");
+}
+
+TEST(BadInput, ObjIndicesOfNoVertexAreErrors) {
+  const fs::path p = tmp_dir() / "idx.obj";
+  const std::string v = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"f 1 2 99999999999999999999", "face refers to vertex 99999999999999999999 of 3 read so far"},
+      {"f 1 2 18446744073709551617", "face refers to vertex 18446744073709551617 of 3 read so far"},
+      {"f 1 2 4294967297", "face refers to vertex 4294967297 of 3"},
+      {"f 1 2 4", "face refers to vertex 4 of 3"},
+      {"f 1 2 0", "face refers to vertex 0 of 3 read so far"},
+      {"f 1 2 -4", "face refers to vertex -4 of 3 read so far"},
+      {"f 1 2 x", "expected a vertex index, found \"x\""},
+      {"f 1 2", "face with fewer than 3 vertices"}};
+  for (const auto& [face, msg] : cases) {
+    SCOPED_TRACE(face);
+    write_file(p, v + face + "\n");
+    EXPECT_EQ(error_of([&] { read_obj(p); }), p.string() + ":4: OBJ: " + msg);
+  }
+  // relative (negative) and v/vt/vn references resolve to the right vertices
+  write_file(p, v + "vt 0 0\nvn 0 0 1\nf -3/1/1 -2//1 3/1\n");
+  const TriangleMesh m = read_obj(p);
+  ASSERT_EQ(m.triangles.size(), 1u);
+  EXPECT_EQ(m.triangles[0], (std::array<int, 3>{0, 1, 2}));
+}
+
+TEST(BadInput, ObjMtllibIsNeverOpened) {
+  const fs::path p = tmp_dir() / "mtl.obj";
+  write_file(p,
+             "mtllib ../../../../dev/zero\nmtllib /dev/zero\nusemtl x\n"
+             "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  EXPECT_EQ(read_obj(p).triangles.size(), 1u);
+}
+
+TEST(Obj, LargePolygonIsFanTriangulatedInLinearTime) {
+  // a convex 200,000-gon (quadratic ear clipping took 56 s on it); bench_readers times it
+  const int n = 200000;
+  std::string s;
+  s.reserve(std::size_t(n) * 40);
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * kPi * i / n;
+    s += "v ";
+    s += std::to_string(std::cos(a));
+    s += ' ';
+    s += std::to_string(std::sin(a));
+    s += " 0\n";
+  }
+  s += "f";
+  for (int i = 1; i <= n; ++i) {
+    s += ' ';
+    s += std::to_string(i);
+  }
+  s += "\n";
+  const fs::path p = tmp_dir() / "ngon.obj";
+  write_file(p, s);
+  const TriangleMesh m = read_obj(p);
+  ASSERT_EQ(m.triangles.size(), std::size_t(n - 2));
+  EXPECT_EQ(m.triangles[0], (std::array<int, 3>{0, 1, 2}));
+  EXPECT_EQ(m.triangles.back(), (std::array<int, 3>{0, n - 2, n - 1}));
+}
+
+TEST(BadInput, MessagesQuoteAtMost60BytesOfTheInput) {
+  const std::string junk(1 << 20, 'x');
+  const fs::path stl = tmp_dir() / "long.stl";
+  write_file(stl, "solid x\nfacet normal 0 0 1 " + junk + "\n");
+  std::string e = error_of([&] { read_stl(stl); });
+  EXPECT_NE(e.find("expected \"outer\", found \"" + junk.substr(0, 60) + "...\""),
+            std::string::npos);
+  EXPECT_LT(e.size(), 200u + stl.string().size()) << e.substr(0, 300);
+  const fs::path obj = tmp_dir() / "long.obj";
+  write_file(obj, "v 0 0 " + junk + "\n");
+  e = error_of([&] { read_obj(obj); });
+  EXPECT_LT(e.size(), 200u + obj.string().size()) << e.substr(0, 300);
+  const fs::path csv = tmp_dir() / "long.csv";
+  write_file(csv, "0,0,0,1\n0,0," + junk + ",1\n");
+  e = error_of([&] { read_centerline(csv); });
+  EXPECT_LT(e.size(), 200u + csv.string().size()) << e.substr(0, 300);
 }
 
 }  // namespace

@@ -34,7 +34,9 @@ struct TriangleMesh {
 /// does not match the size (84 + 50 n bytes), non-finite coordinates, parse errors with line.
 TriangleMesh read_stl(const std::filesystem::path& path);
 
-/// Reads a Wavefront OBJ with tinyobjloader; polygons are triangulated. Throws MeshError.
+/// Reads the `v` and `f` statements of a Wavefront OBJ (everything else, `mtllib` included, is
+/// ignored); polygons are fan-triangulated from their first vertex. Throws MeshError
+/// "<file>:<line>: OBJ: ..." for a non-finite or malformed coordinate, an index of no vertex.
 TriangleMesh read_obj(const std::filesystem::path& path);
 
 /// Reads the Polys of a VTK XML PolyData file (.vtp); polygons are fan-triangulated.
