@@ -5,7 +5,7 @@ JOBS ?= $(shell nproc)
 CMAKE_ARGS ?=
 BIN := $(BUILD)/bin/angioforce
 
-.PHONY: all deps deps-test configure build run test bench paper format clean
+.PHONY: all deps deps-test configure build run test bench paper format clean fuzz check-sanitize
 
 all: build
 
@@ -34,6 +34,19 @@ paper: build
 test: deps-test
 	@$(MAKE) --no-print-directory build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+# long fuzzing (docs/testing.md): every libFuzzer target of tests/fuzz for FUZZ_SECONDS each,
+# in a clang build of its own ($(BUILD)/fuzz-build, shared with the suite's short runs)
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS ?= all
+fuzz: deps-test
+	tests/fuzz/run_fuzz.sh . $(BUILD)/fuzz-build build
+	tests/fuzz/run_fuzz.sh . $(BUILD)/fuzz-build run $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+# the whole suite under ASan + UBSan, then the runtime and web tests under TSan, each in a
+# build folder of its own (docs/testing.md says when to run it)
+check-sanitize: deps-test
+	scripts/check-sanitize.sh $(BUILD) $(JOBS)
 
 bench: build
 	@for b in $(BUILD)/bin/bench_*; do echo "== $$b"; $$b; done

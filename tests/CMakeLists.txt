@@ -3,3 +3,7 @@ foreach(module vessel instrument forces fusion sim mesh io reference calib devic
     add_subdirectory(${module})
   endif()
 endforeach()
+# libFuzzer targets: their own clang build, driven from ctest (tests/fuzz/CMakeLists.txt)
+if(NOT AF_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -389,7 +389,9 @@ std::optional<ClientMessage> decode_client_message(std::string_view text,
 
   // every key must be one this type expects
   auto only_keys = [&](std::initializer_list<const char*> allowed) {
-    for (const auto& [key, value] : j.items()) {
+    for (const auto& item : j.items()) {
+      // a named copy: clang 14 cannot capture a structured binding in a lambda
+      const std::string& key = item.key();
       if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
         error = "\"" + type + "\" message has an unexpected field \"" + key.substr(0, 32) + "\"";
         return false;
