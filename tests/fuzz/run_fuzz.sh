@@ -67,8 +67,9 @@ for t in "${targets[@]}"; do
   [ -x "$bin" ] || { echo "$bin is missing: run '$0 $src $dir build' first" >&2; exit 1; }
   mkdir -p "$dir/corpus/$t" "$dir/artifacts"
   echo "== fuzz_$t for $secs s"
-  # ASan's stack overflow and OOM checks apply; every input gets at most 10 s and 2 GiB
-  if ! "$bin" -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 \
+  # every input gets at most 60 s (wall clock: a scenario legitimately builds its vessel, 4.5 s
+  # of CPU for a 5 m tube under ASan, and a loaded machine stretches that) and 2 GiB
+  if ! "$bin" -max_total_time="$secs" -timeout=60 -rss_limit_mb=2048 \
       -max_len=65536 -print_final_stats=1 -artifact_prefix="$dir/artifacts/$t-" \
       "$dir/corpus/$t" "$src/tests/fuzz/corpus/$t"; then
     echo "fuzz_$t FAILED: the input that failed is in $dir/artifacts/ (name starts with $t-)"
