@@ -265,11 +265,12 @@ std::string decode_stream(const Ctx& c, const std::string& name, const char* p, 
 // one DataArray as doubles: count = tuples * components
 std::vector<double> read_array(const Ctx& c, const pugi::xml_node& da, std::size_t n_tuples,
                                int n_comp_expected) {
-  const std::string name = da.attribute("Name").as_string("(unnamed)");
+  const std::string name = excerpt(da.attribute("Name").as_string("(unnamed)"));
   const std::string type = da.attribute("type").as_string("");
   const std::string format = da.attribute("format").as_string("ascii");
   const int n_comp = da.attribute("NumberOfComponents").as_int(1);
-  if (type_size(type) == 0) fail(c, "array \"" + name + "\": unknown type \"" + type + "\"");
+  if (type_size(type) == 0)
+    fail(c, "array \"" + name + "\": unknown type \"" + excerpt(type) + "\"");
   if (n_comp < 1) fail(c, "array \"" + name + "\": NumberOfComponents < 1");
   if (n_comp_expected > 0 && n_comp != n_comp_expected) {
     fail(c, "array \"" + name + "\" has " + std::to_string(n_comp) + " components, expected " +
@@ -334,7 +335,7 @@ std::vector<double> read_array(const Ctx& c, const pugi::xml_node& da, std::size
       raw = decode_stream(c, name, c.appended.data() + offset, c.appended.size() - offset, needed);
     }
   } else {
-    fail(c, "array \"" + name + "\": unknown format \"" + format + "\"");
+    fail(c, "array \"" + name + "\": unknown format \"" + excerpt(format) + "\"");
   }
   if (raw.size() / ts < count) {
     fail(c, "array \"" + name + "\" holds " + std::to_string(raw.size() / ts) +
@@ -425,7 +426,7 @@ PolyData read_vtp(const std::filesystem::path& path) {
   const pugi::xml_node root = doc.child("VTKFile");
   if (!root) fail(c, "not a VTK XML file (no <VTKFile>)");
   if (std::strcmp(root.attribute("type").as_string(""), "PolyData") != 0) {
-    fail(c, std::string("VTKFile type is \"") + root.attribute("type").as_string("") +
+    fail(c, std::string("VTKFile type is \"") + excerpt(root.attribute("type").as_string("")) +
                 "\", expected \"PolyData\"");
   }
   c.big_endian =
@@ -434,13 +435,13 @@ PolyData read_vtp(const std::filesystem::path& path) {
   if (ht == "UInt64") {
     c.header_bytes = 8;
   } else if (ht != "UInt32") {
-    fail(c, "unsupported header_type \"" + ht + "\"");
+    fail(c, "unsupported header_type \"" + excerpt(ht) + "\"");
   }
   const std::string comp = root.attribute("compressor").as_string("");
   if (comp == "vtkZLibDataCompressor") {
     c.compressed = true;
   } else if (!comp.empty()) {
-    fail(c, "unsupported compressor \"" + comp + "\" (only vtkZLibDataCompressor)");
+    fail(c, "unsupported compressor \"" + excerpt(comp) + "\" (only vtkZLibDataCompressor)");
   }
   if (c.appended_base64) {
     for (auto da : doc.select_nodes("//DataArray[@format='appended']")) {

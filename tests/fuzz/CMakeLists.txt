@@ -33,7 +33,7 @@ set(AF_FUZZ_SECONDS 20 CACHE STRING "seconds of fuzzing per target in the normal
 set(af_fuzz_dir ${CMAKE_BINARY_DIR}/fuzz-build)
 add_test(NAME fuzz_build
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh ${PROJECT_SOURCE_DIR} ${af_fuzz_dir} build)
-set_tests_properties(fuzz_build PROPERTIES TIMEOUT 1200 LABELS fuzz FIXTURES_SETUP af_fuzz
+set_tests_properties(fuzz_build PROPERTIES TIMEOUT 1800 LABELS fuzz FIXTURES_SETUP af_fuzz
                      SKIP_REGULAR_EXPRESSION "SKIP:")
 foreach(t ${AF_FUZZ_TARGETS})
   add_test(NAME fuzz_${t}

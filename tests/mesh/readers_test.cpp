@@ -689,6 +689,11 @@ TEST(BadInput, MessagesQuoteAtMost60BytesOfTheInput) {
   write_file(obj, "v 0 0 " + junk + "\n");
   e = error_of([&] { read_obj(obj); });
   EXPECT_LT(e.size(), 200u + obj.string().size()) << e.substr(0, 300);
+  const fs::path vtp = tmp_dir() / "long.vtp";
+  write_file(vtp, "<VTKFile type=\"" + junk + "\"></VTKFile>");
+  e = error_of([&] { read_vtp(vtp); });
+  EXPECT_NE(e.find("VTKFile type is \"" + junk.substr(0, 60) + "...\""), std::string::npos);
+  EXPECT_LT(e.size(), 200u + vtp.string().size()) << e.substr(0, 300);
   const fs::path csv = tmp_dir() / "long.csv";
   write_file(csv, "0,0,0,1\n0,0," + junk + ",1\n");
   e = error_of([&] { read_centerline(csv); });
