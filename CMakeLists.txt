@@ -38,7 +38,10 @@ if(AF_SANITIZE)
   target_link_options(af_options INTERFACE -fsanitize=address,undefined)
 endif()
 if(AF_TSAN)
-  target_compile_options(af_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  # -Wno-tsan: GCC warns that Boost.Asio's atomic_thread_fence is invisible to TSan; the
+  # warning must not fail a -DAF_WERROR=ON build
+  target_compile_options(af_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-tsan>)
   target_link_options(af_options INTERFACE -fsanitize=thread)
 endif()
 if(AF_FUZZ)
