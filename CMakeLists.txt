@@ -14,8 +14,12 @@ option(AF_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(AF_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(AF_WERROR "Treat warnings as errors" OFF)
 option(AF_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(AF_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(AF_TSAN "Build with ThreadSanitizer (not together with AF_SANITIZE)" OFF)
+option(AF_FUZZ "Build only the libFuzzer targets of tests/fuzz (needs clang)" OFF)
 option(AF_BUILD_PYTHON "Build the Python package (skipped when pybind11 or Python is missing)" ON)
+if(AF_SANITIZE AND AF_TSAN)
+  message(FATAL_ERROR "AF_SANITIZE and AF_TSAN cannot be combined (ASan and TSan exclude each other)")
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -29,7 +33,25 @@ add_library(af_options INTERFACE)
 target_compile_options(af_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        $<$<BOOL:${AF_WERROR}>:-Werror>)
 if(AF_SANITIZE)
-  target_compile_options(af_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  # every UBSan finding fails the test that triggers it
+  target_compile_options(af_options INTERFACE -fsanitize=address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(af_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(AF_TSAN)
+  # -Wno-tsan: GCC warns that Boost.Asio's atomic_thread_fence is invisible to TSan; the
+  # warning must not fail a -DAF_WERROR=ON build
+  target_compile_options(af_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-tsan>)
+  target_link_options(af_options INTERFACE -fsanitize=thread)
+endif()
+if(AF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "AF_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++); see tests/fuzz/run_fuzz.sh")
+  endif()
+  # the libraries are instrumented for coverage and sanitized; the targets link libFuzzer
+  target_compile_options(af_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                         -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(af_options INTERFACE -fsanitize=address,undefined)
 endif()
 
@@ -37,6 +59,9 @@ include(cmake/AngioforceHelpers.cmake)
 
 add_subdirectory(src)
 add_subdirectory(apps)
+if(AF_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 include(cmake/AngioforceInstall.cmake)
 if(AF_BUILD_TESTS)
   enable_testing()
