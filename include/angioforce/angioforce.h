@@ -95,8 +95,11 @@ typedef struct af_report {
   double f_proximal;      /* [N] axial reaction at the driven end, > 0 resists insertion */
   double torque_proximal; /* [N m] reaction torque at the driven end */
   double max_deformation; /* [m] largest wall deformation of the step */
-  int32_t contacts;       /* nodes touching the wall */
+  int32_t contacts;       /* contact elements (nodes and edge midpoints) touching the wall */
   uint32_t events;        /* AF_EVENT_* bits */
+  double tip_rotation;    /* [rad] rotation of the tip's material frame about its tangent */
+  int32_t tip_branch;     /* centerline branch the tip is in (af_sim_centerline order), -1 */
+  uint32_t reserved;      /* always 0: the struct has no padding, so memcmp compares values */
 } af_report;
 
 #define AF_EVENT_EXCESSIVE_DEFORMATION 1u /* an element exceeded the collision model's cap */

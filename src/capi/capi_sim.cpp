@@ -124,6 +124,9 @@ int create(Scenario sc, af_sim* out) {
                                    (handle ? "invalid or destroyed af_sim" : "af_sim is NULL")); \
   SimObj& var = *var##_ptr
 
+static_assert(sizeof(af_report) == 16 * sizeof(double) + 4 * sizeof(std::int32_t),
+              "af_report must have no padding (callers compare reports with memcmp)");
+
 void fill_report(const StepReport& r, af_report& o) noexcept {
   o.t = r.t;
   o.insertion = r.insertion;
@@ -142,6 +145,9 @@ void fill_report(const StepReport& r, af_report& o) noexcept {
   o.max_deformation = r.max_deformation;
   o.contacts = r.contacts;
   o.events = r.events;
+  o.tip_rotation = r.tip_rotation;
+  o.tip_branch = r.tip_branch;
+  o.reserved = 0;
 }
 
 inline void do_step(SimObj& s, double insertion, double rotation) noexcept {

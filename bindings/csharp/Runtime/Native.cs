@@ -39,6 +39,9 @@ namespace Angioforce
         public double MaxDeformation; // [m]
         public int Contacts;
         public uint Events;
+        public double TipRotation;    // [rad] tip's material frame about its tangent
+        public int TipBranch;         // centerline branch of the tip, -1 in the sheath
+        public uint Reserved;         // always 0
     }
 
     /// <summary>The latest state of a running session.</summary>

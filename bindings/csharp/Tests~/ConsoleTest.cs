@@ -48,6 +48,8 @@ static class ConsoleTest
             case "contacts": return r.Contacts;
             case "max_deformation": return r.MaxDeformation;
             case "events": return r.Events;
+            case "tip_rotation": return r.TipRotation;
+            case "tip_branch": return r.TipBranch;
         }
         return double.NaN;
     }

@@ -21,6 +21,7 @@ void copy_into(std::vector<T>& dst, const std::vector<T>& src) {
   std::copy(src.begin(), src.end(), dst.begin());
 }
 
+// every field of State (angioforce/sim/model.hpp): a field left out survives a reset
 void copy_state(State& dst, const State& src) {
   dst.t = src.t;
   dst.input = src.input;
@@ -28,8 +29,10 @@ void copy_state(State& dst, const State& src) {
   copy_into(dst.v, src.v);
   copy_into(dst.twist, src.twist);
   copy_into(dst.twist_rate, src.twist_rate);
+  copy_into(dst.ref_dir, src.ref_dir);
   copy_into(dst.deformation, src.deformation);
   copy_into(dst.hints, src.hints);
+  copy_into(dst.hints_mid, src.hints_mid);
   copy_into(dst.contact, src.contact);
   copy_into(dst.f_applied, src.f_applied);
   dst.report = src.report;
