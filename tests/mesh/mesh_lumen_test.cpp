@@ -206,34 +206,6 @@ TEST(Centerline, ComputedFromTheOpenAortaMatchesVmtk) {
   EXPECT_LE(d.max_rel_radius, 0.10);
 }
 
-TEST(Centerline, SuppliedVmtkLineIsClippedAndReRootedAtTheAccess) {
-  const Loaded& l = load(aorta_json(true));
-  const CenterlineTree& tree = l.vessel.lumen->centerline();
-  ASSERT_EQ(tree.branches.size(), 3u);
-  const auto& ends = l.info.open_ends;
-  // root starts at the left iliac end, the two daughters end at the other two ends' planes
-  EXPECT_LT((tree.branches[0].points.front() - ends[kLeftIliac].center).norm(), 1.5e-3);
-  for (int b : {1, 2}) {
-    const Vec3 q = tree.branches[b].points.back();
-    double plane = 1e300;
-    for (int e : {0, 1})
-      plane = std::min(plane, std::abs((q - ends[e].center).dot(ends[e].normal)));
-    EXPECT_LT(plane, 1e-6) << "branch " << b << " does not end on an open end's plane";
-  }
-  const Deviation d = against_vmtk(l.info, tree);
-  EXPECT_LE(d.mean, 0.05e-3);
-  // radius comes from MaximumInscribedSphereRadius: 2.78-7.58 mm
-  double rmin = 1, rmax = 0;
-  for (const auto& b : tree.branches) {
-    for (double r : b.radius) {
-      rmin = std::min(rmin, r);
-      rmax = std::max(rmax, r);
-    }
-  }
-  EXPECT_NEAR(rmin, 2.78e-3, 0.02e-3);
-  EXPECT_NEAR(rmax, 7.58e-3, 0.02e-3);
-}
-
 std::string error_of(const json& j) {
   try {
     load_mesh_vessel(j, kData);
@@ -271,6 +243,22 @@ void expect_clipped_to_the_ends(const Loaded& l) {
     EXPECT_LT(plane, 1e-6) << "branch " << b << " does not end on an open end's plane";
   }
   EXPECT_LE(against_vmtk(l.info, tree).mean, 0.05e-3);
+}
+
+TEST(Centerline, SuppliedVmtkLineIsClippedAndReRootedAtTheAccess) {
+  const Loaded& l = load(aorta_json(true));
+  expect_clipped_to_the_ends(l);
+  const CenterlineTree& tree = l.vessel.lumen->centerline();
+  // radius comes from MaximumInscribedSphereRadius: 2.78-7.58 mm
+  double rmin = 1, rmax = 0;
+  for (const auto& b : tree.branches) {
+    for (double r : b.radius) {
+      rmin = std::min(rmin, r);
+      rmax = std::max(rmax, r);
+    }
+  }
+  EXPECT_NEAR(rmin, 2.78e-3, 0.02e-3);
+  EXPECT_NEAR(rmax, 7.58e-3, 0.02e-3);
 }
 
 TEST(Centerline, OverrunsOfZeroToTenRadiiPastTheOpenEndsAreClipped) {
