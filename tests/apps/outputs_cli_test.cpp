@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "../common/cli_test.hpp"
 #include "angioforce/io/trace.hpp"
 #include "angioforce/runtime/recording.hpp"
 
@@ -27,58 +28,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using test::read_file;
 
 bool is_fifo(const std::string& p) {
   struct stat st;
   return ::lstat(p.c_str(), &st) == 0 && S_ISFIFO(st.st_mode);
 }
 
-class OutputsCli : public ::testing::Test {
+class OutputsCli : public test::CliTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("af_outcli_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write(const std::string& name, const std::string& text) const {
-    std::ofstream(file(name), std::ios::binary) << text;
-    return file(name);
-  }
-  int run(const std::string& args) {
-    const std::string cmd = std::string("'") + AF_CLI_PATH + "' " + args + " > '" + file("stdout") +
-                            "' 2> '" + file("stderr") + "' < /dev/null";
-    const int status = std::system(cmd.c_str());
-    out_ = read_file(file("stdout"));
-    err_ = read_file(file("stderr"));
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  // exit 1 with one line "angioforce: error: ..." holding `fragment`
-  void expect_one_line_error(int rc, const std::string& fragment) {
-    EXPECT_EQ(rc, 1) << err_;
-    EXPECT_EQ(err_.rfind("angioforce: error: ", 0), 0u) << err_;
-    EXPECT_NE(err_.find(fragment), std::string::npos) << err_;
-    ASSERT_FALSE(err_.empty());
-    EXPECT_EQ(err_.find('\n'), err_.size() - 1) << "not one line: " << err_;
-  }
   // a short bend push with wall contact (0.5 s, 40 nodes)
   static std::string bend_args() {
     return "simulate --scenario bend --speed 0.1 --duration 0.5 --nodes 40";
   }
-
-  fs::path dir_;
-  std::string out_;
-  std::string err_;
 };
 
 TEST_F(OutputsCli, SimulateOutThroughASymlinkKeepsTheLink) {

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <string>
 
+#include "../common/cli_test.hpp"
 #include "angioforce/io/trace.hpp"
 
 namespace af {
@@ -16,57 +17,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using test::read_file;
 
-class Cli : public ::testing::Test {
+class Cli : public test::CliTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("af_cli_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write(const std::string& name, const std::string& text) const {
-    std::ofstream(file(name), std::ios::binary) << text;
-    return file(name);
-  }
-
-  // runs `angioforce <args>` (args are passed through the shell: quote as needed)
-  int run(const std::string& args) {
-    const std::string cmd = std::string("'") + AF_CLI_PATH + "' " + args + " > '" + file("stdout") +
-                            "' 2> '" + file("stderr") + "' < /dev/null";
-    const int status = std::system(cmd.c_str());
-    out_ = read_file(file("stdout"));
-    err_ = read_file(file("stderr"));
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-
   // a bad input: exit code 1, exactly one line on stderr naming the problem, nothing written
   void expect_error(const std::string& args, const std::string& fragment) {
     const std::string trace = file("trace.csv");
     SCOPED_TRACE(args);
-    EXPECT_EQ(run(args + " --out '" + trace + "'"), 1);
-    EXPECT_EQ(err_.rfind("angioforce: error: ", 0), 0u) << err_;
-    EXPECT_NE(err_.find(fragment), std::string::npos) << err_;
-    ASSERT_FALSE(err_.empty());
-    EXPECT_EQ(err_.find('\n'), err_.size() - 1) << "not one line: " << err_;
+    expect_one_line_error(run(args + " --out '" + trace + "'"), fragment);
     EXPECT_FALSE(fs::exists(trace));
     EXPECT_FALSE(fs::exists(trace + ".tmp"));
   }
-
-  fs::path dir_;
-  std::string out_;
-  std::string err_;
 };
 
 TEST_F(Cli, ScenariosListsEveryBuiltinOnOneLineEach) {

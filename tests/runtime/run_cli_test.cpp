@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "../common/cli_test.hpp"
 #include "angioforce/device/emulator.hpp"
 #include "angioforce/device/transport.hpp"
 
@@ -21,33 +22,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-class RunCli : public ::testing::Test {
+class RunCli : public test::CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("af_run_cli_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  // runs `angioforce run <args>`; returns the exit code, stderr in err_
-  int run(const std::string& args) {
-    const std::string out = (dir_ / "stdout").string(), err = (dir_ / "stderr").string();
-    const std::string cmd = std::string("'") + AF_CLI_PATH + "' run " + args + " > '" + out +
-                            "' 2> '" + err + "' < /dev/null";
-    const int status = std::system(cmd.c_str());
-    err_ = read_file(err);
-    out_ = read_file(out);
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  fs::path dir_;
-  std::string err_, out_;
+  // runs `angioforce run <args>`; returns the exit code, stdout in out_, stderr in err_
+  int run(const std::string& args) { return CliTest::run("run " + args); }
 };
 
 TEST_F(RunCli, RefusesEverySafetyOptionOutsideItsRangeWithOneLine) {
