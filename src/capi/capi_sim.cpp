@@ -364,32 +364,19 @@ int af_sim_frames(af_sim sim, double* frames, size_t frames_capacity, double* ra
       return size_error(fn, "frames (doubles)", frames_capacity, 9 * n);
     if (radius && radius_capacity < n)
       return size_error(fn, "radius (doubles)", radius_capacity, n);
-    if (radius) std::fill(radius, radius + n, s.model.spec.instrument.radius);
+    if (radius) std::copy(s.model.radius.begin(), s.model.radius.end(), radius);
     if (!frames || n < 2) return AF_OK;
-    // a reference director parallel-transported along the edges, turned by each edge's twist
-    // (the rod's material frame for rendering; docs/embedding.md)
+    // the rod's own material frame (docs/physics.md §1): node i takes edge min(i, n - 2), its
+    // tangent and the reference director the step transports, turned by the edge's twist
     const auto& x = s.state.x;
-    Vec3 t_prev = (x[1] - x[0]).normalized();
-    Vec3 u = std::abs(t_prev.z()) < 0.9 ? Vec3::UnitZ() : Vec3::UnitX();
-    u = (u - u.dot(t_prev) * t_prev).normalized();
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t e = std::min(i, n - 2);
       Vec3 t = x[e + 1] - x[e];
       const double len = t.norm();
-      t = len > 0 && std::isfinite(len) ? Vec3(t / len) : t_prev;
-      if (i <= n - 2 && i > 0) {
-        // rotate u by the rotation that takes t_prev to t
-        const Vec3 axis = t_prev.cross(t);
-        const double sn = axis.norm(), cs = t_prev.dot(t);
-        if (sn > 1e-12) {
-          const Vec3 k = axis / sn;
-          u = u * cs + k.cross(u) * sn + k * k.dot(u) * (1 - cs);
-        }
-        u = (u - u.dot(t) * t).normalized();
-      }
-      t_prev = t;
-      const double th = e < s.state.twist.size() ? s.state.twist[e] : 0.0;
-      const Vec3 d1 = std::cos(th) * u + std::sin(th) * t.cross(u);
+      t = len > 0 && std::isfinite(len) ? Vec3(t / len) : s.model.spec.access.direction;
+      const Vec3& a = s.state.ref_dir[e];
+      const double th = s.state.twist[e];
+      const Vec3 d1 = std::cos(th) * a + std::sin(th) * t.cross(a);
       const Vec3 d2 = t.cross(d1);
       double* f = frames + 9 * i;
       for (int k = 0; k < 3; ++k) {

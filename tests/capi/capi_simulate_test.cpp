@@ -48,6 +48,8 @@ void expect_same(const std::vector<af_report>& abi, const std::vector<af::StepRe
     ASSERT_EQ(a.contacts, r.contacts) << i;
     ASSERT_EQ(a.max_deformation, r.max_deformation) << i;
     ASSERT_EQ(a.events, r.events) << i;
+    ASSERT_EQ(a.tip_rotation, r.tip_rotation) << i;
+    ASSERT_EQ(a.tip_branch, r.tip_branch) << i;
   }
 }
 
@@ -76,6 +78,34 @@ TEST(CapiSimulate, OverridesAndJsonTextGoThroughTheSameLoader) {
   ASSERT_EQ(af_sim_node_count(sim, &n), AF_OK);
   EXPECT_EQ(n, 60);
   expect_same(run_abi(sim), ref);
+  EXPECT_EQ(af_sim_destroy(sim), AF_OK);
+}
+
+TEST(CapiSimulate, FramesGiveEachNodesRadiusAndAnOrthonormalMaterialFrame) {
+  // a sectioned wire: a 0.3 mm tip on a 0.5 mm shaft; the radius buffer is per node
+  const char* ov[] = {
+      "instrument.sections=[{\"length_m\": 0.02, \"radius_m\": 0.0003},"
+      " {\"length_m\": 1.0, \"radius_m\": 0.0005}]",
+      "instrument.length_m=0.1", "instrument.n_nodes=40"};
+  af_sim sim = nullptr;
+  ASSERT_EQ(af_sim_create("straight", ov, 3, &sim), AF_OK) << af_last_error();
+  for (int i = 0; i < 200; ++i) ASSERT_EQ(af_sim_step(sim, 0.03, 0.5 * i / 200.0), AF_OK);
+  std::int32_t n = 0;
+  ASSERT_EQ(af_sim_node_count(sim, &n), AF_OK);
+  std::vector<double> frames(9 * n), radius(n);
+  ASSERT_EQ(af_sim_frames(sim, frames.data(), frames.size(), radius.data(), radius.size()), AF_OK);
+  EXPECT_DOUBLE_EQ(radius[n - 1], 0.0003);  // the tip
+  EXPECT_DOUBLE_EQ(radius[0], 0.0005);      // the hand's end
+  for (std::int32_t i = 0; i < n; ++i) {
+    const double* f = frames.data() + 9 * i;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        double dot = 0;
+        for (int k = 0; k < 3; ++k) dot += f[3 * a + k] * f[3 * b + k];
+        EXPECT_NEAR(dot, a == b ? 1.0 : 0.0, 1e-9) << "node " << i << " vectors " << a << b;
+      }
+    }
+  }
   EXPECT_EQ(af_sim_destroy(sim), AF_OK);
 }
 
