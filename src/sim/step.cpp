@@ -446,6 +446,9 @@ void calc_elastic_forces(StepCtx& c) noexcept {
   const State& s = c.s;
   const int n = c.n;
   if (c.k >= n) return;
+  const Vec3& d = m.spec.access.direction;
+  // [m] this step's insertion times beta/dt: the Rayleigh share of the slide (below)
+  const double slide = (c.q - s.input.insertion) * m.spec.stiffness_damping / c.dt;
   for (int e = c.k - 1; e + 1 < n; ++e) {
     const Vec3 dv = s.x[e + 1] - s.x[e];
     const double l = dv.norm();
@@ -465,7 +468,14 @@ void calc_elastic_forces(StepCtx& c) noexcept {
     }
     w.rest_c[j + 1] = rest;
     w.bend_w[j + 1] = jt.weight;
-    const Vec3 g = jt.weight * (joint_curvature(jt, s.x) - rest);
+    // Rayleigh damping acts on the rate of the curvature. The matrix holds beta K dx/dt, which
+    // counts the rod's slide along the sheath axis as bending at the two joints tied to the
+    // fixed point P (their coefficients do not sum to zero); take that share back: the damping
+    // is beta K (v - qdot d), so a rod sliding straight through P is not dragged by it
+    double coef_sum = 0.0;
+    for (int p = 0; p < 3; ++p)
+      if (jt.node[p] >= 0) coef_sum += jt.coef[p];
+    const Vec3 g = jt.weight * (joint_curvature(jt, s.x) - rest - slide * coef_sum * d);
     for (int p = 0; p < 3; ++p)
       if (jt.node[p] >= 0) w.f[jt.node[p]] -= jt.coef[p] * g;
   }
