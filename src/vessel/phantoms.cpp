@@ -125,6 +125,8 @@ Phantom make_bend(const BendParams& p) {
   require(p.radius < p.bend_radius, "bend", "radius", p.radius,
           "m must be smaller than bend_radius");
   require_positive("bend", "wall_thickness", p.wall_thickness);
+  require(std::isfinite(p.max_arc_step) && p.max_arc_step >= 1e-4 && p.max_arc_step <= kPi, "bend",
+          "max_arc_step", p.max_arc_step, "rad must be in [1e-4, pi]");
   require_nonnegative("bend", "flow_rate", p.flow_rate);
 
   Phantom ph;
@@ -137,8 +139,9 @@ Phantom make_bend(const BendParams& p) {
   for (int i = 0; i < ni; ++i)
     push(b, Vec3(p.inlet_length * static_cast<double>(i) / ni, 0, 0), r, w);
 
-  // circular arc about (inlet_length, bend_radius, 0), turning toward +y, <= 2 deg per segment
-  const int na = pieces(p.bend_angle, 2.0 * kPi / 180.0);
+  // circular arc about (inlet_length, bend_radius, 0), turning toward +y, <= max_arc_step per
+  // segment
+  const int na = pieces(p.bend_angle, p.max_arc_step);
   for (int i = 0; i < na; ++i) {
     const double th = p.bend_angle * static_cast<double>(i) / na;
     push(b,
