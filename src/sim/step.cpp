@@ -315,6 +315,8 @@ struct Element {
   bool excessive = false;
 };
 
+constexpr double kDampingOnset = 50e-6;  // [m] deformation over which the contact damper engages
+
 Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, double len,
                      double stiff_len, double mass, const Vec3& v, double omega) noexcept {
   Element el;
@@ -338,6 +340,10 @@ Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, dou
     el.excessive = true;
   }
   el.d = fp.collision.damping_ratio * 2.0 * std::sqrt(el.k * mass);
+  // the damper engages over the first kDampingOnset of deformation: switched on whole, it
+  // would add D dX/dt in one step each time an element reaches the wall, i.e. at every node
+  // passage of a rod sliding along it (docs/physics.md §3)
+  if (dX < kDampingOnset) el.d *= dX / kDampingOnset;
   // friction (eq. 3) against the surface sliding (axial, lateral, rotational), as the viscous
   // coefficient mu F_c / sqrt(s^2 + v0^2): the kernel's Coulomb value at speed sqrt(s^2+v0^2)
   const Vec3 v_t = v - v.dot(ls.n_wall) * ls.n_wall;
