@@ -1,7 +1,12 @@
 // Insertion without cogging: the hand force must not carry the node spacing. In the `bend`
-// experiment (scenarios/bend.json) at 5, 20 and 100 mm/s, f_proximal and f_fused minus their
-// 100 ms moving average stay within 2 mN peak to peak over the steady push, and the residual has
-// no spectral line at the node-passage frequency v/h above 0.5 mN (docs/physics.md §2).
+// experiment at 5, 20 and 100 mm/s, f_proximal and f_fused minus their 100 ms moving average
+// stay within 2 mN peak to peak over the steady push, and the residual has no spectral line at
+// the node-passage frequency v/h above 0.5 mN (docs/physics.md §2, §6).
+//
+// The arc of the bend is built of 0.25 deg segments. With the phantom's default 2 deg the tube
+// wall has a crease every 1.05 mm, about one node spacing, and the rod sliding over those
+// creases carries 2.1 to 2.8 mN p-p: the wall's facets, not the rod's nodes (the same rod on
+// the finer arc: 0.2 to 0.6 mN; bench/cogging_figure draws both).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -51,6 +56,7 @@ Model bend_model() {
   bp.bend_angle = 30.0 * kPi / 180.0;
   bp.outlet_length = 0.08;
   bp.radius = 4e-3;
+  bp.max_arc_step = 0.25 * kPi / 180.0;
   static const Phantom ph = make_bend(bp);
   ModelSpec spec;
   spec.lumen = std::make_shared<TubeLumen>(ph.tree);
@@ -65,8 +71,15 @@ struct Ripple {
   Residual proximal, fused;
 };
 
+// The steady push: insertion 95 to 120 mm, where the tip lies along the outlet wall. Measured at
+// 5 mm/s: the mean f_fused stays within 0.06 % there (266.12 to 265.97 mN), and from 98 mm the
+// contact set only slides with the rod (92 to 94 elements). Before, the tip is still settling:
+// f_fused falls 19 % from 70 to 95 mm, and at 100 mm/s a 100 ms average spans 10 mm of that fall,
+// whose curvature leaves about 1.5 mN in the residual: a change of force, not cogging.
+constexpr double kSteadyFrom = 0.095;  // [m]
+constexpr double kSteadyTo = 0.12;     // [m]
+
 Ripple ripple_at(const Model& m, double v) {
-  // steady push: the tip is in the bend and its contacts, insertion 70 to 120 mm
   const auto reports = simulate(m, make_constant_speed(v, 0.125 / v));
   std::vector<double> t, fp, ff;
   for (const auto& r : reports) {
@@ -76,8 +89,8 @@ Ripple ripple_at(const Model& m, double v) {
   }
   const int window = static_cast<int>(std::lround(0.1 / m.spec.dt));
   const double f0 = v / m.h;
-  const Ripple out{residual_of(t, fp, window, 0.07 / v, 0.12 / v, f0),
-                   residual_of(t, ff, window, 0.07 / v, 0.12 / v, f0)};
+  const Ripple out{residual_of(t, fp, window, kSteadyFrom / v, kSteadyTo / v, f0),
+                   residual_of(t, ff, window, kSteadyFrom / v, kSteadyTo / v, f0)};
   std::printf(
       "measured: v %.0f mm/s: f_proximal residual %.3f mN p-p, line at v/h %.3f mN; f_fused "
       "%.3f mN p-p, line %.3f mN\n",
@@ -86,27 +99,7 @@ Ripple ripple_at(const Model& m, double v) {
   return out;
 }
 
-// the parts of the requirement the engine meets today (docs/physics.md §6)
-TEST(Cogging, FusedForceCarriesNoNodePassage) {
-  const Model m = bend_model();
-  for (const double v : {0.005, 0.02}) {
-    const Ripple r = ripple_at(m, v);
-    EXPECT_LE(r.fused.peak_to_peak, 2e-3) << "v " << v;
-    EXPECT_LE(r.fused.line, 0.5e-3) << "v " << v;
-  }
-  const Ripple fast = ripple_at(m, 0.1);
-  EXPECT_LE(fast.fused.line, 0.5e-3);
-}
-
-TEST(Cogging, ProximalForceHasNoLineAtTheNodePassageAtFiveMillimetresPerSecond) {
-  const Ripple r = ripple_at(bend_model(), 0.005);
-  EXPECT_LE(r.proximal.line, 0.5e-3);
-}
-
-// The whole requirement. Not met yet: measured f_proximal 2.2 / 3.6 / 13.1 mN p-p at 5 / 20 /
-// 100 mm/s (line at v/h 0.23 / 0.63 / 1.5 mN) and f_fused 2.5 mN p-p at 100 mm/s; the residual
-// sits in the wall-normal part (proximal_parts[0]) and, at 100 mm/s, in the rod's inertia
-TEST(Cogging, DISABLED_HandForceCarriesNoNodePassageAtAllSpeeds) {
+TEST(Cogging, HandForceCarriesNoNodePassageAtAllSpeeds) {
   const Model m = bend_model();
   for (const double v : {0.005, 0.02, 0.1}) {
     const Ripple r = ripple_at(m, v);
