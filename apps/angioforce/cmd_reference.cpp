@@ -32,6 +32,8 @@ struct ReferenceCliOptions {
   int wall_sides = 12;
   bool all_faces = false;
   bool full_short_pieces = false;
+  bool fixed_contacts = false;
+  double sheath_clearance = -1.0;  // [m] < 0: the default
   int record_every = 1;
   double speed = 0.0;     // [m/s]
   double duration = 0.0;  // [s]
@@ -63,6 +65,12 @@ void run_reference_cmd(const ReferenceCliOptions& o) {
   opt.wall_sides = o.wall_sides;
   opt.one_face_per_capsule = !o.all_faces;
   opt.scale_short_pieces = !o.full_short_pieces;
+  opt.contacts_by_rod_length = !o.fixed_contacts;
+  if (o.sheath_clearance >= 0.0) {
+    if (!(o.sheath_clearance > 0.0))
+      throw InputError("reference: --sheath-clearance must be > 0 m");
+    opt.sheath_clearance = o.sheath_clearance;
+  }
   opt.record_every = o.record_every;
   const bool tty = isatty(fileno(stderr)) != 0;
   if (tty)
@@ -197,7 +205,13 @@ void register_reference(CLI::App& app) {
                 "sector holds it, one normal per element as in our engine)");
   cmd->add_flag("--full-short-pieces", o->full_short_pieces,
                 "give wall pieces shorter than a capsule the full per-contact stiffness "
-                "(default: scaled by piece length / capsule length)");
+                "(with --fixed-contacts; otherwise scaled by piece length / capsule length)");
+  cmd->add_flag("--fixed-contacts", o->fixed_contacts,
+                "give every wall contact the fixed half of a capsule's stiffness of the MJCF "
+                "(default: each contact carries the wall stiffness of the rod length it stands "
+                "for)");
+  cmd->add_option("--sheath-clearance", o->sheath_clearance,
+                  "radial play of the chain in the straight sheath [m] (default 3e-4)");
   cmd->add_option("--set", o->overrides, "scenario override key.path=value (repeatable)");
   cmd->add_option("--speed", o->speed, "constant insertion speed [m/s] (with --duration)");
   cmd->add_option("--duration", o->duration, "duration of the constant-speed push [s]");

@@ -222,6 +222,8 @@ ChainLayout calc_layout(const Model& m, const ReferenceOptions& opt, double max_
           "wall_sides = " + std::to_string(opt.wall_sides) + " must be in [6, 64]");
   require(std::isfinite(opt.sheath_margin) && opt.sheath_margin >= 0.0,
           "sheath_margin = " + num(opt.sheath_margin) + " m must be >= 0");
+  require(std::isfinite(opt.sheath_stiffness) && opt.sheath_stiffness > 0.0,
+          "sheath_stiffness = " + num(opt.sheath_stiffness) + " N/m^2 must be > 0");
   require(std::isfinite(opt.sheath_clearance) && opt.sheath_clearance > 0.0,
           "sheath_clearance = " + num(opt.sheath_clearance) + " m must be > 0");
   require(std::isfinite(opt.armature_time) && opt.armature_time >= 0.0,
@@ -280,7 +282,6 @@ MjcfFiles make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayo
   const double l = c.segment_length;
   const double mu = m.spec.forces.friction.mu;
   const double max_def = m.spec.forces.collision.max_deformation;
-  const double col_stiff = m.spec.forces.collision.stiff_wall_stiffness;
   const int n = c.n_segments;
 
   // MuJoCo's static contact force is K_mj r / ((1 - d) A), A = body_invweight0 of the capsule
@@ -361,8 +362,8 @@ MjcfFiles make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayo
     bodies.push_back(std::move(wb));
   }
 
-  // the sheath: as stiff as the rest of the wall's slope beyond max_deformation, at least 10 K
-  const double k_sheath = std::max(10.0 * c.k_soft, col_stiff * c.segment_length);
+  // the sheath: our engine's is rigid; as stiff as the options say, at least 10 K
+  const double k_sheath = std::max(10.0 * c.k_soft, opt.sheath_stiffness * c.segment_length);
   const double d_sheath = 2.0 * std::sqrt(k_sheath * c.segment_mass);
 
   // contact buffer sizes: a capsule pressing into a polygonal wall touches a few boxes per layer
@@ -468,8 +469,17 @@ MjcfFiles make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayo
     << "    <joint name=\"drive_insert\" joint1=\"insert\" polycoef=\"0 0 0 0 0\" solref=\""
     << eq_ref << "\" solimp=\"0.99 0.99 0.001\"/>\n"
     << "    <joint name=\"drive_roll\" joint1=\"roll\" polycoef=\"0 0 0 0 0\" solref=\"" << eq_ref
-    << "\" solimp=\"0.99 0.99 0.001\"/>\n"
-    << "  </equality>\n"
+    << "\" solimp=\"0.99 0.99 0.001\"/>\n";
+  // the clamp at the access point (the sheath's; none without the wall): every joint of the
+  // chain has an equality holding it at 0, switched on while the joint lies behind the access
+  // point (reference.cpp)
+  if (opt.clamp_at_access && opt.with_wall)
+    for (int i = 0; i < n; ++i)
+      for (const char* j : {"bend_y", "bend_z", "twist"})
+        x << "    <joint name=\"clamp_" << j << i << "\" joint1=\"" << j << i
+          << "\" polycoef=\"0 0 0 0 0\" active=\"false\" solref=\"" << eq_ref
+          << "\" solimp=\"0.99 0.99 0.001\"/>\n";
+  x << "  </equality>\n"
     << "</mujoco>\n";
   MjcfFiles files;
   files.main = x.str();

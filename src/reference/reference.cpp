@@ -91,6 +91,10 @@ struct ReferenceSim::Impl {
   std::vector<int> wire_body;     // body id of capsule i
   std::vector<int> body_segment;  // segment index of a body, -1 if not a capsule
   std::vector<char> touched;      // per segment, scratch
+  bool by_rod_length = true;
+  std::vector<int> clamp_eq;    // first of the three clamp equalities of capsule i, or -1
+  std::vector<int> wire_geom;   // geom id of capsule i
+  std::vector<int> cell_order;  // scratch: contact indices of one capsule and layer
   int slide_qpos = 0, roll_qpos = 0, tip_site = 0;
   Vec3 tip_force = Vec3::Zero();
   int bad_qacc_seen = 0;
@@ -139,6 +143,17 @@ ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double m
     mm->body_invweight0[2 * b] = s.layout.inv_weight;
   }
   s.touched.assign(static_cast<std::size_t>(s.layout.n_segments), 0);
+  s.by_rod_length = opt.contacts_by_rod_length;
+  s.clamp_eq.assign(static_cast<std::size_t>(s.layout.n_segments), -1);
+  if (opt.clamp_at_access)
+    for (int i = 0; i < s.layout.n_segments; ++i) {
+      const std::string name = "clamp_bend_y" + std::to_string(i);
+      s.clamp_eq[static_cast<std::size_t>(i)] = mj_name2id(mm, mjOBJ_EQUALITY, name.c_str());
+    }
+  for (int i = 0; i < s.layout.n_segments; ++i) {
+    const std::string name = "wire" + std::to_string(i);
+    s.wire_geom.push_back(mj_name2id(mm, mjOBJ_GEOM, name.c_str()));
+  }
   s.slide_qpos = mm->jnt_qposadr[mj_name2id(mm, mjOBJ_JOINT, "insert")];
   s.roll_qpos = mm->jnt_qposadr[mj_name2id(mm, mjOBJ_JOINT, "roll")];
   s.tip_site = mj_name2id(mm, mjOBJ_SITE, "tip");
@@ -174,6 +189,109 @@ Vec3 ReferenceSim::tip_position() const {
   return {p[0], p[1], p[2]};
 }
 
+std::vector<ReferenceContact> ReferenceSim::contacts() const {
+  const Impl& s = *impl_;
+  const mjModel* mm = s.model.get();
+  mjData* d = s.data.get();
+  std::vector<ReferenceContact> out;
+  for (int ci = 0; ci < d->ncon; ++ci) {
+    const mjContact& con = d->contact[ci];
+    const GeomKind k1 = s.geom_kind[static_cast<std::size_t>(con.geom1)];
+    const GeomKind k2 = s.geom_kind[static_cast<std::size_t>(con.geom2)];
+    const GeomKind wall = k1 == GeomKind::kWire ? k2 : k1;
+    const int wire_geom = k1 == GeomKind::kWire ? con.geom1 : con.geom2;
+    if (wall != GeomKind::kSoftWall && wall != GeomKind::kStiffWall) continue;
+    mjtNum f[6];
+    mj_contactForce(mm, d, ci, f);
+    ReferenceContact c;
+    c.segment = s.body_segment[static_cast<std::size_t>(mm->geom_bodyid[wire_geom])];
+    c.position = Vec3(con.pos[0], con.pos[1], con.pos[2]);
+    c.normal = Vec3(con.frame[0], con.frame[1], con.frame[2]);
+    c.stiff = wall == GeomKind::kStiffWall;
+    c.depth = -con.dist + (c.stiff ? s.max_deformation : 0.0);
+    c.normal_force = std::abs(f[0]);
+    c.friction_force = con.dim >= 3 ? std::hypot(f[1], f[2]) : 0.0;
+    out.push_back(c);
+  }
+  return out;
+}
+
+namespace {
+
+// Each wall contact of capsule i carries the wall stiffness of the rod length it stands for:
+// the contacts of one capsule on one wall layer are ordered by where their points project onto
+// the capsule's axis, t in [0, l]; contact j gets the cell between the midpoints to its
+// neighbours, at most l/2 to either side of its own t and clipped to [0, l], and K and D of
+// the layer scaled by cell / l (docs/reference-engine.md "Contacts by rod length"). Two end
+// contacts of a capsule lying on a long face get l/2 each (the fixed mapping's K/2); the many
+// contacts of a capsule on the short pieces of a bend's arc share l instead of each taking
+// K/2, and the end caps reaching a neighbour's pieces add nothing there.
+void set_contact_stiffness(const mjModel* mm, mjData* d, const reference_detail::ChainLayout& lay,
+                           const std::vector<GeomKind>& kind, const std::vector<int>& body_segment,
+                           const std::vector<int>& wire_geom, std::vector<int>& order) {
+  const double l = lay.segment_length;
+  const double scale = (1.0 - lay.impedance) * lay.inv_weight;
+  // projection of contact ci onto its capsule's axis, [m] from the capsule's start
+  auto t_of = [&](int ci, int g) {
+    const mjContact& con = d->contact[ci];
+    const mjtNum* c = d->geom_xpos + 3 * g;
+    const mjtNum* r = d->geom_xmat + 9 * g;  // row-major: column 2 is the capsule's axis
+    double t = 0.0;
+    for (int k = 0; k < 3; ++k) t += (con.pos[k] - c[k]) * r[3 * k + 2];
+    return t + 0.5 * l;
+  };
+  struct Key {
+    int seg;
+    GeomKind layer;
+  };
+  auto key_of = [&](int ci, int& g_wire) -> Key {
+    const mjContact& con = d->contact[ci];
+    const GeomKind k1 = kind[static_cast<std::size_t>(con.geom1)];
+    const GeomKind k2 = kind[static_cast<std::size_t>(con.geom2)];
+    const GeomKind wall = k1 == GeomKind::kWire ? k2 : k1;
+    g_wire = k1 == GeomKind::kWire ? con.geom1 : con.geom2;
+    if (wall != GeomKind::kSoftWall && wall != GeomKind::kStiffWall) return {-1, wall};
+    return {body_segment[static_cast<std::size_t>(mm->geom_bodyid[g_wire])], wall};
+  };
+  std::vector<double> ts;
+  for (int seg = 0; seg < lay.n_segments; ++seg) {
+    for (const GeomKind layer : {GeomKind::kSoftWall, GeomKind::kStiffWall}) {
+      order.clear();
+      for (int ci = 0; ci < d->ncon; ++ci) {
+        int g = -1;
+        const Key k = key_of(ci, g);
+        if (k.seg == seg && k.layer == layer) order.push_back(ci);
+      }
+      if (order.empty()) continue;
+      const int g = wire_geom[static_cast<std::size_t>(seg)];
+      ts.resize(order.size());
+      for (std::size_t j = 0; j < order.size(); ++j) ts[j] = t_of(order[j], g);
+      std::vector<std::size_t> idx(order.size());
+      for (std::size_t j = 0; j < idx.size(); ++j) idx[j] = j;
+      std::sort(idx.begin(), idx.end(),
+                [&](std::size_t a, std::size_t b) { return ts[a] < ts[b]; });
+      const double k_layer = layer == GeomKind::kSoftWall ? lay.k_soft : lay.k_stiff;
+      const double d_layer = layer == GeomKind::kSoftWall ? lay.d_soft : lay.d_stiff;
+      for (std::size_t q = 0; q < idx.size(); ++q) {
+        const double t = ts[idx[q]];
+        double lo = t - 0.5 * l, hi = t + 0.5 * l;
+        if (q > 0) lo = std::max(lo, 0.5 * (ts[idx[q - 1]] + t));
+        if (q + 1 < idx.size()) hi = std::min(hi, 0.5 * (t + ts[idx[q + 1]]));
+        lo = std::max(lo, 0.0);
+        hi = std::min(hi, l);
+        const double share = std::max(0.0, hi - lo) / l;
+        mjContact& con = d->contact[order[idx[q]]];
+        // a zero share would be a stiffness of zero (MuJoCo needs a stiffness): a hair of it
+        const double w = std::max(share, 1e-6);
+        con.solref[0] = -k_layer * w * scale;
+        con.solref[1] = -d_layer * w * scale;
+      }
+    }
+  }
+}
+
+}  // namespace
+
 StepReport ReferenceSim::step(const DeviceInput& input) {
   Impl& s = *impl_;
   const mjModel* mm = s.model.get();
@@ -182,6 +300,17 @@ StepReport ReferenceSim::step(const DeviceInput& input) {
   // drive targets: polycoef[0] of the two joint equalities
   s.model->eq_data[0] = input.insertion;
   s.model->eq_data[mjNEQDATA] = input.rotation;
+
+  // the clamp: a capsule's joints (at its body's origin) are held while they lie behind the
+  // access point, so the chain there is straight and turns with the driver
+  for (int i = 0; i < s.layout.n_segments; ++i) {
+    const int e = s.clamp_eq[static_cast<std::size_t>(i)];
+    if (e < 0) continue;
+    const int b = s.wire_body[static_cast<std::size_t>(i)];
+    const Vec3 org(d->xpos[3 * b], d->xpos[3 * b + 1], d->xpos[3 * b + 2]);
+    const mjtByte behind = (org - s.layout.access).dot(s.layout.direction) < 0.0 ? 1 : 0;
+    for (int k = 0; k < 3; ++k) s.model->eq_active[e + k] = behind;
+  }
 
   // mass damping -alpha m v at every capsule's centre of mass, and the test tip load (applied
   // at the tip: force at the centre of mass plus its moment)
@@ -206,7 +335,27 @@ StepReport ReferenceSim::step(const DeviceInput& input) {
     }
   }
 
-  mj_step(mm, d);
+  if (s.by_rod_length) {
+    // mj_step with the per-contact stiffness set between the collision and the constraint
+    // stages (MuJoCo 2.2's mj_step1 / mj_fwdPosition order; mj_step2 integrates)
+    mj_checkPos(mm, d);
+    mj_checkVel(mm, d);
+    mj_kinematics(mm, d);
+    mj_comPos(mm, d);
+    mj_camlight(mm, d);
+    mj_tendon(mm, d);
+    mj_crb(mm, d);
+    mj_factorM(mm, d);
+    mj_collision(mm, d);
+    set_contact_stiffness(mm, d, s.layout, s.geom_kind, s.body_segment, s.wire_geom, s.cell_order);
+    mj_makeConstraint(mm, d);
+    mj_transmission(mm, d);
+    mj_projectConstraint(mm, d);
+    mj_fwdVelocity(mm, d);
+    mj_step2(mm, d);
+  } else {
+    mj_step(mm, d);
+  }
 
   // MuJoCo resets the state silently on a bad acceleration: that is a failed reference run
   const int bad = d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +

@@ -4,11 +4,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "angioforce/forces/forces.hpp"
 #include "angioforce/io/trace.hpp"
 #include "angioforce/sim/simulate.hpp"
 #include "angioforce/sim/trajectory.hpp"
@@ -49,6 +52,98 @@ TEST(ReferenceChain, CantileverTipDeflectionMatchesRod) {
   const double expected = f * len * len * len / (3.0 * ei);
   const double delta = (sim.tip_position() - tip0).dot(side);
   EXPECT_NEAR(delta, expected, 0.05 * expected) << "F = " << f << " N, L = " << len << " m";
+}
+
+// Clamped where our engine clamps it. The chain is fed through the sheath into a straight tube
+// and loaded at the tip: with the joints behind the access point held straight it deflects like
+// the Euler-Bernoulli cantilever of the free length, delta = F L^3 / (3 E I) (measured: -0.6 %
+// at N = 30, +2.5 % at N = 60), as our rod does (its sheath prescribes the rod behind the
+// access point). Held by the sheath's contacts alone the chain pivots in the sheath and bends
+// ~1.6x as far, until its tip meets the wall (measured +64 %), which shows the check can fail.
+TEST(ReferenceChain, ClampedAtTheAccessPointLikeOurRod) {
+  ModelSpec spec;
+  spec.name = "straight-test";
+  Phantom ph = make_straight(StraightParams{});
+  spec.lumen = std::make_shared<TubeLumen>(ph.tree);
+  spec.access = ph.access;
+  spec.instrument = instrument_preset("paper-catheter");
+  spec.dt = 1.0e-3;
+  const Model m = build_model(spec);
+  const double len = 0.045;  // [m] free length, the bend experiment's lever at first contact
+  const double ei = m.spec.instrument.bending_stiffness();
+  // 1 mm of tip deflection: less than the 1.6 mm clearance, so the tip stays off the wall
+  const double expected = 1.0e-3;
+  const double f = 3.0 * ei * expected / (len * len * len);
+  const Vec3 side = any_orthogonal(m.spec.access.direction.normalized());
+  auto deflection = [&](bool clamp) {
+    ReferenceOptions opt;
+    opt.n_segments = 30;
+    opt.clamp_at_access = clamp;
+    ReferenceSim sim(m, opt, len, 0.0);
+    const int n_feed = 2000;  // 2 s, quasi-static
+    for (int i = 1; i <= n_feed; ++i) sim.step(DeviceInput{len * i / n_feed, 0.0});
+    const Vec3 tip0 = sim.tip_position();
+    sim.set_tip_force(f * side);
+    StepReport r;
+    for (int i = 0; i < 3000; ++i) r = sim.step(DeviceInput{len, 0.0});
+    // (the pivoting chain reaches the wall: the wall then only limits how far it bends)
+    if (clamp) {
+      EXPECT_EQ(r.contacts, 0) << "the tip must stay off the wall";
+    }
+    return (sim.tip_position() - tip0).dot(side);
+  };
+  const double clamped = deflection(true);
+  const double pivoting = deflection(false);
+  std::printf(
+      "cantilever in the sheath: closed form %.4f mm, clamped %.4f mm, sheath only %.4f mm\n",
+      1e3 * expected, 1e3 * clamped, 1e3 * pivoting);
+  EXPECT_NEAR(clamped, expected, 0.05 * expected);
+  EXPECT_GT(pivoting, 1.3 * expected);
+}
+
+// Every wall contact carries the wall stiffness of the rod length it stands for. The catheter
+// is pushed 6 cm, into the bend, and held: at rest each contact's force is its stiffness times
+// its depth, so for each capsule sum_j f_j / depth_j over its soft-wall contacts is the
+// stiffness the wall gives it, which must not exceed its element's K l / (2 r) (paper eq. 2 over
+// the capsule's length; 5 % for the damping and the solver's tolerance). With the fixed
+// per-contact K/2 a capsule on the bend's 1 mm arc pieces touches a dozen pieces, end caps
+// included, and reads up to ~3x its element (measured), which shows the check can fail.
+TEST(ReferenceContacts, ACapsuleCarriesItsElementStiffnessOnce) {
+  const Model m = bend_model("paper-catheter");
+  const double q_end = 0.06;  // [m]
+  auto worst_ratio = [&](bool by_length) {
+    ReferenceOptions opt;
+    opt.n_segments = 30;
+    opt.contacts_by_rod_length = by_length;
+    ReferenceSim sim(m, opt, q_end, 0.0);
+    const int n_push = 3000, n_hold = 1500;
+    for (int i = 1; i <= n_push; ++i) sim.step(DeviceInput{q_end * i / n_push, 0.0});
+    for (int i = 0; i < n_hold; ++i) sim.step(DeviceInput{q_end, 0.0});
+    const double k_el =
+        calc_wall_stiffness(m.spec.forces.collision.wall_modulus,
+                            kPi * m.spec.instrument.radius * m.spec.instrument.radius,
+                            m.spec.lumen->centerline().branches[0].wall_thickness[0]) *
+        sim.segment_length() / (2.0 * m.spec.instrument.radius);
+    std::vector<double> k(static_cast<std::size_t>(sim.n_segments()), 0.0);
+    int n_contacts = 0;
+    for (const ReferenceContact& c : sim.contacts()) {
+      if (c.stiff || c.depth < 2.0e-5) continue;  // too shallow to read a stiffness from
+      k[static_cast<std::size_t>(c.segment)] += c.normal_force / c.depth;
+      ++n_contacts;
+    }
+    EXPECT_GT(n_contacts, 4) << "the catheter must press the bend";
+    double worst = 0.0;
+    for (double ki : k) worst = std::max(worst, ki / k_el);
+    return worst;
+  };
+  const double by_length = worst_ratio(true);
+  const double fixed = worst_ratio(false);
+  std::printf(
+      "largest wall stiffness of a capsule / its element's: by rod length %.3f, fixed "
+      "K/2 per contact %.3f\n",
+      by_length, fixed);
+  EXPECT_LE(by_length, 1.05);
+  EXPECT_GT(fixed, 1.5);
 }
 
 // The torsion joints carry GJ / l (the twist mapping of docs/reference-engine.md).

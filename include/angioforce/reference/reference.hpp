@@ -36,7 +36,25 @@ struct ReferenceOptions {
   /// piece length / capsule length (docs/reference-engine.md); false gives every piece the full
   /// per-contact K, so a capsule on an arc touching k pieces is ~k times too stiff
   bool scale_short_pieces = true;
+  /// every wall contact carries the wall stiffness of the rod length it stands for: a capsule's
+  /// contacts of one wall layer share its K l / (2 r) by the cells of their points along its
+  /// axis (each at most l/2 wide, clipped to the capsule's segment), set per contact after
+  /// MuJoCo's collision step (docs/reference-engine.md "Contacts by rod length"). false: the
+  /// fixed per-contact K/2 of the MJCF (with `scale_short_pieces`), which counts a short wall
+  /// piece once per capsule reaching it, end caps included
+  bool contacts_by_rod_length = true;
+  /// the joints of the chain behind the access point are held straight (bending and twist, by
+  /// joint equalities switched on while the joint lies behind it), so the chain is clamped in
+  /// position and tangent at the access point as our engine's rod is; false leaves the clamp
+  /// to the sheath's contacts alone, which let the chain pivot in the sheath (a cantilever of
+  /// the bend's size then bends ~1.6x too far; docs/reference-engine.md). Only with the wall
+  /// (`with_wall`): a free chain is clamped by its driver alone
+  bool clamp_at_access = true;
   double sheath_clearance = 0.3e-3;  ///< [m] radial play of the chain in the straight sheath
+  /// [N/m per m of chain] the sheath's contact stiffness per capsule is this times l (at least
+  /// 10 soft-wall K); our engine's sheath is rigid (it prescribes the rod behind the access
+  /// point), so the reference's is as stiff as MuJoCo's 1 ms step allows (docs/reference-engine.md)
+  double sheath_stiffness = 1.0e6;
   /// [s] joint armature = k tau^2 (stabilizes light segments; MuJoCo notes)
   double armature_time = 0.03;
   bool elliptic_cone = true;  ///< elliptic friction cone (else pyramidal)
@@ -56,6 +74,17 @@ struct ReferenceOptions {
 /// chain when options.chain_length <= 0. Throws std::invalid_argument for a lumen that is not a
 /// procedural tube (mesh/CT lumens are out of scope), a missing lumen, or bad options.
 std::string build_mjcf(const Model& m, const ReferenceOptions& opt, double max_insertion);
+
+/// One contact between the chain and the vessel wall after a step (sheath contacts excluded).
+struct ReferenceContact {
+  int segment = -1;              ///< capsule index, proximal first
+  Vec3 position = Vec3::Zero();  ///< [m] contact point, world frame
+  Vec3 normal = Vec3::UnitX();   ///< unit contact normal, world frame (MuJoCo's frame axis 0)
+  double depth = 0.0;            ///< [m] penetration into the soft wall's inner face
+  double normal_force = 0.0;     ///< [N] |normal force|
+  double friction_force = 0.0;   ///< [N] tangential magnitude
+  bool stiff = false;            ///< on the stiff layer beyond max_deformation
+};
 
 /// One reference simulation, stepped by hand (tests, benchmarks). Owns its mjModel and mjData.
 class ReferenceSim {
@@ -86,6 +115,8 @@ class ReferenceSim {
   /// [m] tip (distal end of the last capsule)
   Vec3 tip_position() const;
   const std::string& mjcf() const noexcept;
+  /// the wall contacts of the last step (tests, per-element comparisons)
+  std::vector<ReferenceContact> contacts() const;
 
  private:
   struct Impl;
