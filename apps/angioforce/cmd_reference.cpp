@@ -33,6 +33,7 @@ struct ReferenceCliOptions {
   bool all_faces = false;
   bool full_short_pieces = false;
   bool fixed_contacts = false;
+  bool no_access_clamp = false;
   double sheath_clearance = -1.0;  // [m] < 0: the default
   int record_every = 1;
   double speed = 0.0;     // [m/s]
@@ -66,6 +67,7 @@ void run_reference_cmd(const ReferenceCliOptions& o) {
   opt.one_face_per_capsule = !o.all_faces;
   opt.scale_short_pieces = !o.full_short_pieces;
   opt.contacts_by_rod_length = !o.fixed_contacts;
+  opt.clamp_at_access = !o.no_access_clamp;
   if (o.sheath_clearance >= 0.0) {
     if (!(o.sheath_clearance > 0.0))
       throw InputError("reference: --sheath-clearance must be > 0 m");
@@ -210,6 +212,9 @@ void register_reference(CLI::App& app) {
                 "give every wall contact the fixed half of a capsule's stiffness of the MJCF "
                 "(default: each contact carries the wall stiffness of the rod length it stands "
                 "for)");
+  cmd->add_flag("--no-access-clamp", o->no_access_clamp,
+                "leave the chain behind the access point to the sheath's contacts (default: its "
+                "joints are held straight there, as our engine clamps the rod)");
   cmd->add_option("--sheath-clearance", o->sheath_clearance,
                   "radial play of the chain in the straight sheath [m] (default 3e-4)");
   cmd->add_option("--set", o->overrides, "scenario override key.path=value (repeatable)");

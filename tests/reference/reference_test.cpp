@@ -258,13 +258,11 @@ TEST(ReferenceBend, CatheterStaysInsideTheTubeThroughTheBend) {
       worst * 1e3, max_fc, max_fp, max_contacts);
 }
 
-// The two engines agree on the wall force when the reference presses the wall along one normal
-// per capsule, as our element does, and each wall piece carries the stiffness of the rod length
-// it holds (docs/reference-engine.md "Agreement between the engines"): a fast push through the
-// bend, mean f_collision over the contact phase within 10 % of ours (measured: +3.5 %). Letting
-// a capsule touch every face it reaches (the thick catheter then presses ~3 faces of the
-// 12-gon: a stiffer wall) reads well above ours (+15 %), which shows the check can fail.
-TEST(ReferenceAgreement, BendCollisionForceMatchesOurEngineWithOneFacePerCapsule) {
+// The two engines agree on the wall force (docs/reference-engine.md "Agreement between the
+// engines"): a fast push through the bend, mean f_collision over the contact phase within 10 %
+// of ours (measured: -1.6 %). The same reference with twice the wall modulus reads well above
+// ours (in this phantom a stiffer wall pushes back harder), which shows the check can fail.
+TEST(ReferenceAgreement, BendCollisionForceMatchesOurEngine) {
   const Model m = bend_model("paper-catheter");
   const Trajectory traj = make_constant_speed(0.02, 4.0);  // 8 cm: through the bend
   auto mean_in_contact = [](const std::vector<StepReport>& r, double t_from) {
@@ -285,16 +283,18 @@ TEST(ReferenceAgreement, BendCollisionForceMatchesOurEngineWithOneFacePerCapsule
   const double t_from = t_contact + 0.5;
   ReferenceOptions opt;
   opt.n_segments = 24;
-  const double ref_one = mean_in_contact(run_reference(m, traj, opt), t_from);
-  opt.one_face_per_capsule = false;
-  const double ref_all = mean_in_contact(run_reference(m, traj, opt), t_from);
+  const double ref = mean_in_contact(run_reference(m, traj, opt), t_from);
+  ModelSpec stiff_spec = m.spec;
+  stiff_spec.forces.collision.wall_modulus *= 2.0;
+  const double ref_stiff =
+      mean_in_contact(run_reference(build_model(stiff_spec), traj, opt), t_from);
   const double o = mean_in_contact(ours, t_from);
   std::printf(
-      "mean f_collision from t = %.2f s: ours %.4f N, reference one face %.4f N, all faces "
-      "%.4f N\n",
-      t_from, o, ref_one, ref_all);
-  EXPECT_NEAR(ref_one, o, 0.10 * o);
-  EXPECT_GT(ref_all, 1.10 * o);
+      "mean f_collision from t = %.2f s: ours %.4f N, reference %.4f N, reference with twice "
+      "the wall modulus %.4f N\n",
+      t_from, o, ref, ref_stiff);
+  EXPECT_NEAR(ref, o, 0.10 * o);
+  EXPECT_GT(ref_stiff, 1.10 * o);
 }
 
 TEST(ReferenceTrace, HasTheDocumentedColumnsWithFlowEmpty) {
