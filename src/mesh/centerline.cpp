@@ -7,6 +7,7 @@
 #include <limits>
 #include <queue>
 #include <sstream>
+#include <thread>
 
 #include "angioforce/mesh/mesh_lumen.hpp"
 
@@ -20,23 +21,31 @@ std::string mm(const Vec3& p) {
   return os.str();
 }
 
+// runs body(first, last) over [lo, hi) split into `threads` contiguous ranges, the first on
+// the calling thread; the body must not throw (the ridge pulls below do not)
+template <class Body>
+void parallel_ranges(std::size_t lo, std::size_t hi, int threads, const Body& body) {
+  const std::size_t count = hi > lo ? hi - lo : 0;
+  const std::size_t parts =
+      std::clamp<std::size_t>(threads, 1, std::max<std::size_t>(1, count / 16));
+  if (parts <= 1) {
+    body(lo, hi);
+    return;
+  }
+  const std::size_t chunk = (count + parts - 1) / parts;
+  std::vector<std::thread> pool;
+  for (std::size_t k = 1; k < parts; ++k) {
+    const std::size_t a = lo + k * chunk, b = std::min(hi, a + chunk);
+    if (a < b) pool.emplace_back([&body, a, b] { body(a, b); });
+  }
+  body(lo, std::min(hi, lo + chunk));
+  for (auto& t : pool) t.join();
+}
+
 double clearance(const SurfaceField& f, const Vec3& p, Vec3* g = nullptr) {
   Vec3 grad;
   const double c = f.sample(p, grad);
   if (g) *g = grad;
-  return c;
-}
-
-// exact clearance, its gradient by central differences of step e
-double exact_clearance(const SurfaceField& f, const Vec3& p, Vec3* g, double e) {
-  const double c = f.exact_clearance(p);
-  if (g) {
-    for (int k = 0; k < 3; ++k) {
-      Vec3 d = Vec3::Zero();
-      d[k] = e;
-      (*g)[k] = (f.exact_clearance(p + d) - f.exact_clearance(p - d)) / (2 * e);
-    }
-  }
   return c;
 }
 
@@ -84,42 +93,51 @@ void resample(std::vector<Vec3>& pts, std::vector<double>* val, double spacing) 
   if (val) val->swap(vout);
 }
 
-// moves interior points uphill in clearance within the plane normal to the local tangent
+// moves interior points uphill in clearance within the plane normal to the local tangent; each
+// point is independent of the others (tangents come from the input), so the points are split
+// between `threads` threads. With `exact`, the clearance is the BVH distance, whose gradient
+// comes from the closest wall point in the same search (one query per trial point, where
+// central differences took seven), and each thread reuses the last closest triangle as a hint.
 void pull_to_ridge(const SurfaceField& f, std::vector<Vec3>& pts, double step0, int iters,
-                   bool exact) {
-  auto cl = [&](const Vec3& p, Vec3* g) {
-    return exact ? exact_clearance(f, p, g, 0.05 * step0) : clearance(f, p, g);
-  };
+                   bool exact, int threads) {
   const std::vector<Vec3> orig = pts;
-  for (std::size_t i = 1; i + 1 < pts.size(); ++i) {
-    const std::size_t a = i >= 3 ? i - 3 : 0, b = std::min(pts.size() - 1, i + 3);
-    Vec3 t = orig[b] - orig[a];
-    if (!(t.norm() > 0)) continue;
-    t.normalize();
-    Vec3 p = pts[i];
-    Vec3 g;
-    double c = cl(p, &g);
-    for (int it = 0; it < iters; ++it) {
-      Vec3 gp = g - g.dot(t) * t;
-      if (!(gp.norm() > 1e-9)) break;
-      gp.normalize();
-      bool moved = false;
-      for (double step = step0; step > step0 / 64; step *= 0.5) {
-        const Vec3 q = p + step * gp;
-        Vec3 gq;
-        const double cq = cl(q, &gq);
-        if (cq > c) {
-          p = q;
-          c = cq;
-          g = gq;
-          moved = true;
-          break;
+  auto pull_range = [&](std::size_t first, std::size_t last) {
+    int hint = -1;
+    auto cl = [&](const Vec3& p, Vec3* g) {
+      return exact ? f.exact_clearance(p, *g, hint) : clearance(f, p, g);
+    };
+    for (std::size_t i = first; i < last; ++i) {
+      const std::size_t a = i >= 3 ? i - 3 : 0, b = std::min(pts.size() - 1, i + 3);
+      Vec3 t = orig[b] - orig[a];
+      if (!(t.norm() > 0)) continue;
+      t.normalize();
+      Vec3 p = pts[i];
+      Vec3 g;
+      double c = cl(p, &g);
+      for (int it = 0; it < iters; ++it) {
+        Vec3 gp = g - g.dot(t) * t;
+        if (!(gp.norm() > 1e-9)) break;
+        gp.normalize();
+        bool moved = false;
+        for (double step = step0; step > step0 / 64; step *= 0.5) {
+          const Vec3 q = p + step * gp;
+          Vec3 gq;
+          const double cq = cl(q, &gq);
+          if (cq > c) {
+            p = q;
+            c = cq;
+            g = gq;
+            moved = true;
+            break;
+          }
         }
+        if (!moved) break;
       }
-      if (!moved) break;
+      pts[i] = p;
     }
-    pts[i] = p;
-  }
+  };
+  const std::size_t n = pts.size() >= 2 ? pts.size() - 1 : 0;  // interior points [1, n)
+  parallel_ranges(1, n, threads, pull_range);
 }
 
 void smooth(std::vector<Vec3>& pts, int iters) {
@@ -183,7 +201,9 @@ CenterlinePaths compute_centerline_paths(const SurfaceField& f, int access_end,
     return Vec3(lo + g * Vec3(i, j, k));
   };
   std::vector<float> c(total);
-  for (std::size_t idx = 0; idx < total; ++idx) c[idx] = static_cast<float>(clearance(f, pos(idx)));
+  parallel_ranges(0, total, opt.threads, [&](std::size_t a, std::size_t b) {
+    for (std::size_t idx = a; idx < b; ++idx) c[idx] = static_cast<float>(clearance(f, pos(idx)));
+  });
 
   // the voxel of largest clearance near an end's centre (just inside it)
   auto end_voxel = [&](const OpenEnd& e) -> std::size_t {
@@ -282,14 +302,19 @@ CenterlinePaths compute_centerline_paths(const SurfaceField& f, int access_end,
     path.front() = ends[access_end].center;
     path.push_back(ends[e].center);
     // onto the ridge of the distance field, smooth, resample, once more onto the ridge
-    pull_to_ridge(f, path, 0.5 * g, 12, false);
+    pull_to_ridge(f, path, 0.5 * g, 12, false, opt.threads);
     resample(path, nullptr, opt.spacing);
     smooth(path, 6);
-    pull_to_ridge(f, path, 0.25 * g, 8, true);
+    pull_to_ridge(f, path, 0.25 * g, 8, true, opt.threads);
     smooth(path, 3);
     resample(path, nullptr, opt.spacing);
-    std::vector<double> r;
-    for (const Vec3& p : path) r.push_back(std::max(f.exact_clearance(p), 1e-6));
+    std::vector<double> r(path.size());
+    parallel_ranges(0, path.size(), opt.threads, [&](std::size_t a, std::size_t b) {
+      int hint = -1;
+      Vec3 unused;
+      for (std::size_t i = a; i < b; ++i)
+        r[i] = std::max(f.exact_clearance(path[i], unused, hint), 1e-6);
+    });
     out.paths.push_back(std::move(path));
     out.radius.push_back(std::move(r));
     out.end_index.push_back(static_cast<int>(e));

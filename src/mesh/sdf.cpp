@@ -376,6 +376,16 @@ double SurfaceField::exact_clearance(const Vec3& p) const {
   return with_ends(impl_->ends, p, impl_->sd.query(p).distance, g);
 }
 
+double SurfaceField::exact_clearance(const Vec3& p, Vec3& gradient, int& hint) const {
+  const auto r = impl_->sd.query(p, hint);
+  hint = r.triangle;
+  // the distance field's gradient is the unit vector from the closest point, signed by the side
+  const Vec3 away = p - r.closest;
+  const double len = away.norm();
+  gradient = len > 1e-15 ? Vec3((r.distance >= 0 ? 1.0 : -1.0) * away / len) : Vec3::Zero();
+  return with_ends(impl_->ends, p, r.distance, gradient);
+}
+
 double SurfaceField::exact_surface_distance(const Vec3& p) const {
   return impl_->sd.query(p).distance;
 }

@@ -193,6 +193,46 @@ Deviation against_vmtk(const MeshVesselInfo& info, const CenterlineTree& tree) {
   return d;
 }
 
+// the exact clearance's gradient, taken from the closest wall point in the same search (what the
+// centerline's ridge pull uses), equals central differences of the exact clearance wherever the
+// distance is smooth; and the hint changes the search's cost, not its answer
+TEST(SurfaceField, ExactClearanceGradientIsTheDerivativeOfTheExactClearance) {
+  TriangleMesh m = read_surface(kData + kAorta);
+  scale_mesh(m, 1e-3);
+  const PreparedSurface ps = prepare_surface(m, {}, "aorta");
+  const SurfaceField f(ps, SdfOptions{});
+  std::mt19937 rng(777);
+  const Vec3 lo = ps.report.lo, hi = ps.report.hi;
+  std::uniform_real_distribution<double> ux(lo.x(), hi.x()), uy(lo.y(), hi.y()), uz(lo.z(), hi.z());
+  const double e = 1e-6;  // [m] difference step
+  int n_checked = 0, hint = -1;
+  double worst = 0;
+  for (int i = 0; i < 4000 && n_checked < 300; ++i) {
+    const Vec3 p(ux(rng), uy(rng), uz(rng));
+    Vec3 g;
+    int fresh = -1;
+    const double c = f.exact_clearance(p, g, fresh);
+    EXPECT_EQ(c, f.exact_clearance(p, g, hint)) << "a hint changed the answer at " << p.transpose();
+    EXPECT_EQ(c, f.exact_clearance(p));
+    Vec3 fd;
+    for (int k = 0; k < 3; ++k) {
+      Vec3 d = Vec3::Zero();
+      d[k] = e;
+      fd[k] = (f.exact_clearance(p + d) - f.exact_clearance(p - d)) / (2 * e);
+    }
+    // skip the ridge (medial axis) and edges of the open-end extensions, where the distance has
+    // a kink and central differences average two sides: there |fd| < 1
+    if (std::abs(fd.norm() - 1.0) > 1e-4) continue;
+    ++n_checked;
+    worst = std::max(worst, (g - fd).norm());
+    ASSERT_LE((g - fd).norm(), 1e-3)
+        << "at " << p.transpose() << ": " << g.transpose() << " vs " << fd.transpose();
+  }
+  std::printf("exact clearance gradient: %d points, worst |g - central difference| %.2e\n",
+              n_checked, worst);
+  EXPECT_GE(n_checked, 200);
+}
+
 TEST(Centerline, ComputedFromTheOpenAortaMatchesVmtk) {
   const Loaded& l = load(aorta_json(false));
   const CenterlineTree& tree = l.vessel.lumen->centerline();

@@ -47,6 +47,11 @@ class SurfaceField {
   double exact_surface_distance(const Vec3& p) const;
   /// Exact clearance: max(exact_surface_distance, open-end extensions). Slow, as above.
   double exact_clearance(const Vec3& p) const;
+  /// Exact clearance and its gradient (unit or zero) in one BVH search: away from the closest
+  /// wall point inside, toward it outside, or along the winning open-end extension. `hint`
+  /// (a triangle index or -1) seeds the search and returns the closest triangle, so that a
+  /// caller walking along a path reuses it.
+  double exact_clearance(const Vec3& p, Vec3& gradient, int& hint) const;
 
   const std::vector<OpenEnd>& open_ends() const noexcept { return ends_; }
   void bounds(Vec3& lo, Vec3& hi) const noexcept;
@@ -112,6 +117,7 @@ struct CenterlineOptions {
   double power = 2.0;                ///< cost per length 1 / clearance^power
   double spacing = 0.5e-3;           ///< [m] point spacing of the result
   std::size_t max_voxels = 4000000;  ///< the grid is coarsened until it fits
+  int threads = 2;                   ///< threads for the voxel grid and the ridge pull (1 = none)
 };
 
 /// Paths of maximal wall clearance from open end `access_end` to every other open end: a
