@@ -143,6 +143,8 @@ struct HapticSession::Impl {
     scene_records.emplace_back(gen, std::move(json));
   }
 
+  struct HapticLoop;
+  void request_realtime_priority() noexcept;
   void haptic_main() noexcept;
   void builder_main();
   void recorder_main();
@@ -152,345 +154,467 @@ struct HapticSession::Impl {
 // ---------------------------------------------------------------------------------------------
 // the haptic thread
 
-void HapticSession::Impl::haptic_main() noexcept {
-  // real-time priority when the system allows it (before the hook: this may log)
-  {
-    sched_param sp{};
-    sp.sched_priority = std::min(80, sched_get_priority_max(SCHED_FIFO));
-    if (opt.realtime) {
-      const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-      rt_granted.store(rc == 0);
-      if (rc != 0)
-        log(LogLevel::kWarning, std::string("real-time priority (SCHED_FIFO) refused: ") +
-                                    std::strerror(rc) +
-                                    "; the haptic loop runs with normal scheduling (grant "
-                                    "CAP_SYS_NICE or an rtprio limit for better timing)");
-    }
-  }
-  if (opt.haptic_thread_hook) opt.haptic_thread_hook(true);
+// The haptic thread is one HapticLoop: its state lives in members, and each stage of a tick is
+// a named function (docs/runtime.md). Stage order within a tick: step, metrics, safety and
+// command, snapshot, record, telemetry.
+struct HapticSession::Impl::HapticLoop {
+  explicit HapticLoop(Impl& impl) noexcept;
+  /// Runs ticks until the stop flag is set, then ends the session on the device side.
+  void run() noexcept;
 
-  const double dt = 1.0 / opt.rate;
-  const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / opt.rate));
-  const std::int64_t spin_ns = std::clamp<std::int64_t>(
-      static_cast<std::int64_t>(std::llround(opt.spin_before_deadline * 1e9)), 0, period_ns / 4);
-  const std::uint64_t max_ticks =
-      opt.duration > 0 && !device_mode
-          ? static_cast<std::uint64_t>(std::llround(opt.duration * opt.rate))
-          : ~0ull;
-  const std::int64_t t_start = mono_ns();
-  std::int64_t deadline = t_start;
-  std::int64_t last_tick = -1;
-  std::uint64_t tick = 0;
-
-  detail::Scene* cur = first_scene.get();
-  RunState run = opt.start_paused ? RunState::kPaused : RunState::kRunning;
-  UiCommand keys{UiCommand::Type::kKeys};
-  SafetyFilter safety = initial_safety;  // (validated by the constructor)
-  std::uint64_t caps_seen = 0;
-  std::uint16_t last_sequence = 0;
-  double last_sent_force = 0.0, last_sent_torque = 0.0;
-  std::int64_t last_force_tx = 0;  // [ns] when the last force frame went out
-  const std::int64_t refresh_ns =
-      device_mode ? static_cast<std::int64_t>(link->config().heartbeat_interval * 1e9) : 0;
-  // the device's declared maxima bind from the first sample after each hello on
-  auto bind_device_limits = [&]() noexcept {
-    if (link->caps_generation() == caps_seen) return;
-    caps_seen = link->caps_generation();
-    safety.set_limits(combine_limits(opt.safety, link->caps().max_force, link->caps().max_torque));
-  };
-
-  // per-scene state
-  std::int64_t j = 0;  // steps in this scene
-  DeviceInput vin = cur->state.input;
-  std::int32_t tip_hint = -1;
-  LumenSample tip_sample;
-  bool have_prev_tip = false;
-  Vec3 prev_tip = Vec3::Zero();
-  int prev_contacts = 0;
-  bool prev_excessive = false;
-  double sum_abs_force = 0.0;
-  std::uint64_t n_metric_steps = 0;
-  SessionMetrics metrics;
-  metrics_box.store(metrics);
-  Snapshot snap;
-
-  auto adopt_scene = [&]() noexcept {
-    detail::Scene* s = incoming.load(std::memory_order_acquire);
-    if (!s || retired.load(std::memory_order_acquire) != nullptr) return;
-    if (!incoming.compare_exchange_strong(s, nullptr, std::memory_order_acq_rel)) return;
-    detail::Scene* old = cur;
-    cur = s;
-    // the first scene belongs to Impl; others go back to the builder thread to be freed
-    if (old != first_scene.get()) retired.store(old, std::memory_order_release);
-    j = 0;
-    vin = cur->state.input;
-    tip_hint = -1;
-    have_prev_tip = false;
-    prev_contacts = 0;
-    prev_excessive = false;
-    sum_abs_force = 0.0;
-    n_metric_steps = 0;
-    metrics = SessionMetrics{};
-  };
-
-  // one tick: step (when given an input and running), safety, command, snapshot, record
-  auto do_tick = [&](std::int64_t now, const DeviceInput* input, std::int64_t sequence) noexcept {
-    const std::int64_t c0 = mono_ns();
+ private:
+  // what the step stage did this tick
+  struct StepResult {
     bool stepped = false;
-    double speed = 0.0;
-    if (input && run == RunState::kRunning) {
-      const double prev_ins = cur->state.input.insertion;
-      ++j;
-      const double t = cur->spec.t0 + static_cast<double>(j) * dt;
-      step(cur->model, cur->state, cur->workspace, *input);
-      cur->state.t = t;  // no drift from summing dt (as af::simulate)
-      cur->state.report.t = t;
-      stepped = true;
-      speed = (cur->state.input.insertion - prev_ins) / dt;
-      // session metrics
-      const StepReport& r = cur->state.report;
-      const double fa = std::abs(r.f_proximal);
-      metrics.procedure_time += dt;
-      if (have_prev_tip && all_finite(r.p_tip))
-        metrics.tip_path_length += (r.p_tip - prev_tip).norm();
-      if (all_finite(r.p_tip)) {
-        prev_tip = r.p_tip;
-        have_prev_tip = true;
-      }
-      if (std::isfinite(fa)) {
-        metrics.max_proximal_force = std::max(metrics.max_proximal_force, fa);
-        sum_abs_force += fa;
-        ++n_metric_steps;
-        metrics.mean_proximal_force = sum_abs_force / static_cast<double>(n_metric_steps);
-        if (fa > opt.force_threshold) metrics.time_above_threshold += dt;
-      }
-      if (prev_contacts == 0 && r.contacts > 0) ++metrics.wall_contacts;
-      prev_contacts = r.contacts;
-      const bool exc = (r.events & kEventExcessiveDeformation) != 0;
-      if (exc && !prev_excessive) ++metrics.excessive_deformation_events;
-      prev_excessive = exc;
-      metrics_box.store(metrics);
-    }
-    // safety, then the command to the device
-    const LinkState ls = device_mode ? link->state() : LinkState::kVirtual;
-    const bool active = run == RunState::kRunning && (!device_mode || ls == LinkState::kConnected);
-    const StepReport& r = cur->state.report;
-    double fb = r.f_fused;
-    if (opt.feedback == FeedbackForce::kProximal) fb = r.f_proximal;
-    if (opt.feedback == FeedbackForce::kHand)
-      fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, cur->model.spec.fusion);
-    const std::uint8_t sflags = safety.apply(fb, r.torque_proximal, dt, active);
-    if (device_mode) {
-      // answer every sample; while not connected, send the ramp until it is at zero and then
-      // the zero command again every heartbeat interval, so that a device that lost a frame
-      // or keeps its last command still ends at zero (docs/protocol.md §4)
-      const bool changed = safety.force() != last_sent_force || safety.torque() != last_sent_torque;
-      const bool refresh = link->stats().handshakes > 0 && now - last_force_tx >= refresh_ns;
-      if (sequence >= 0 || (ls != LinkState::kConnected && (changed || refresh))) {
-        proto::Force f;
-        f.answered_sequence = sequence >= 0 ? static_cast<std::uint16_t>(sequence) : last_sequence;
-        f.force = safety.force();
-        f.torque = safety.torque();
-        f.flags = sflags;
-        link->send_force(f);
-        last_sent_force = f.force;
-        last_sent_torque = f.torque;
-        last_force_tx = now;
-      }
-    }
-    // snapshot for the views
-    snap.tick = tick;
-    snap.scene_generation = cur->spec.generation;
-    snap.t = cur->state.t;
-    snap.report = r;
-    snap.insertion_speed = speed;
-    if (cur->model.spec.lumen && all_finite(r.p_tip)) {
-      cur->model.spec.lumen->query_batch(std::span<const Vec3>(&r.p_tip, 1),
-                                         std::span<LumenSample>(&tip_sample, 1),
-                                         std::span<std::int32_t>(&tip_hint, 1));
-      snap.tip_branch_index = tip_sample.branch_index;
-      snap.tip_arc_length = tip_sample.arc_length;
-    }
-    snap.weights = cur->model.spec.fusion.w;
-    snap.force_command = safety.force();
-    snap.torque_command = safety.torque();
-    snap.link = ls;
-    snap.run = run;
-    snap.force_threshold = opt.force_threshold;
-    snap.force_warning = std::abs(safety.force()) > opt.force_threshold;  // what is commanded
-    snap.frames_dropped = device_mode ? link->stats().frames_dropped() : 0;
-    snap.excessive_deformation_events = metrics.excessive_deformation_events;
-    const int n = std::min<int>(static_cast<int>(cur->state.x.size()), kMaxSnapshotNodes);
-    snap.n_nodes = n;
-    for (int i = 0; i < n; ++i) {
-      const Vec3& x = cur->state.x[static_cast<std::size_t>(i)];
-      snap.x[static_cast<std::size_t>(i)] = {static_cast<float>(x.x()), static_cast<float>(x.y()),
-                                             static_cast<float>(x.z())};
-      snap.contact_force[static_cast<std::size_t>(i)] =
-          i < static_cast<int>(cur->state.contact.size())
-              ? static_cast<float>(cur->state.contact[static_cast<std::size_t>(i)].normal_force)
-              : 0.0f;
-    }
-    snap.telemetry.ticks = tick + 1;
-    snapshot_box.store(snap);
-    if (device_mode) link_box.store(link->stats());
-    // record
-    if (writer) {
-      TickRecord rec;
-      rec.tick = tick;
-      rec.generation = cur->spec.generation;
-      rec.wall_time = 1e-9 * static_cast<double>(now - t_start);
-      rec.flags = (stepped ? kTickStepped : 0u) | (run == RunState::kRunning ? kTickRunning : 0u) |
-                  (active ? kTickSafetyActive : 0u) | (static_cast<std::uint32_t>(ls) << 8) |
-                  (static_cast<std::uint32_t>(sflags) << 16);
-      rec.device_sequence = sequence >= 0 ? static_cast<std::uint32_t>(sequence) : 0xFFFFFFFFu;
-      rec.insertion = input ? input->insertion : 0.0;
-      rec.rotation = input ? input->rotation : 0.0;
-      rec.report = r;
-      rec.force_command = safety.force();
-      rec.torque_command = safety.torque();
-      rec.max_force = safety.limits().max_force;
-      rec.max_torque = safety.limits().max_torque;
-      if (!records.push(rec)) records_lost.fetch_add(1, std::memory_order_relaxed);
-    }
-    // telemetry
-    const std::int64_t c1 = mono_ns();
-    if (last_tick >= 0) {
-      const double p = 1e-9 * static_cast<double>(now - last_tick);
-      stats.period.add(p);
-      stats.period_error.add(std::abs(p - dt));
-    }
-    stats.compute.add(1e-9 * static_cast<double>(c1 - c0));
-    stats.ticks.store(tick + 1, std::memory_order_relaxed);
-    last_tick = now;
-    ++tick;
+    double speed = 0.0;  // [m/s] insertion speed of this step
+  };
+  // what the safety stage decided this tick
+  struct Command {
+    LinkState link = LinkState::kVirtual;
+    bool active = false;     // safety filter active (running and connected)
+    std::uint8_t flags = 0;  // safety flags (proto::kForce*)
   };
 
-  while (!stop_flag.load(std::memory_order_relaxed)) {
-    // wait for the deadline (or, with a device, for bytes from it)
-    if (device_mode) {
-      const std::int64_t left = deadline - mono_ns();
-      if (left > 0) {
-        pollfd p{link->poll_fd(), POLLIN, 0};
-        const timespec ts = to_timespec(left);
-        ppoll(&p, p.fd >= 0 ? 1 : 0, &ts, nullptr);
-      }
-    } else {
-      // sleep to shortly before the deadline, then spin the rest: the wake-up latency of the
-      // timer lands in the spin instead of in the period
-      const timespec ts = to_timespec(deadline - spin_ns);
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
-      while (mono_ns() < deadline && !stop_flag.load(std::memory_order_relaxed)) {
-      }
-    }
-    const std::int64_t now = mono_ns();
-    const bool grid = now >= deadline;
+  // loop stages
+  void wait_for_deadline() noexcept;
+  void drain_commands() noexcept;
+  void bind_device_limits() noexcept;
+  void adopt_scene() noexcept;
+  void device_cycle(std::int64_t now, bool grid) noexcept;
+  void virtual_cycle(std::int64_t now) noexcept;
+  DeviceInput calc_virtual_input() noexcept;
+  void finish() noexcept;
 
-    // commands from the views
-    UiCommand c;
-    while (commands.pop(c)) {
-      switch (c.type) {
-        case UiCommand::Type::kStart:
-          run = RunState::kRunning;
-          break;
-        case UiCommand::Type::kPause:
-          run = RunState::kPaused;
-          break;
-        case UiCommand::Type::kStop:
-          stop_flag.store(true);
-          break;
-        case UiCommand::Type::kKeys:
-          keys = c;
-          break;
-        case UiCommand::Type::kReset:
-        case UiCommand::Type::kScenario: {
-          SceneRequest rq;
-          rq.reset = c.type == UiCommand::Type::kReset;
-          rq.name = c.scenario;
-          rq.name.back() = '\0';
-          requests.push(rq);  // full: dropped, the view may ask again
-          break;
-        }
-      }
-    }
-    adopt_scene();
+  // tick stages
+  void do_tick(std::int64_t now, const DeviceInput* input, std::int64_t sequence) noexcept;
+  StepResult step_scene(const DeviceInput& input) noexcept;
+  void update_metrics() noexcept;
+  Command calc_command() noexcept;
+  void send_command(std::int64_t now, std::int64_t sequence, const Command& cmd) noexcept;
+  void publish_snapshot(double speed, const Command& cmd) noexcept;
+  void record_tick(std::int64_t now, const DeviceInput* input, std::int64_t sequence, bool stepped,
+                   const Command& cmd) noexcept;
+  void update_telemetry(std::int64_t now, std::int64_t compute_start) noexcept;
 
-    if (device_mode) {
-      // one engine step per accepted motion sample, answered at once
-      bool any = false;
-      link->poll(1e-9 * static_cast<double>(now), [&](const proto::Motion& m, std::uint16_t seq) {
-        // catch up with a device that jumped (e.g. it moved while the link was down)
-        DeviceInput in{m.insertion, m.rotation};
-        const DeviceInput& prev = cur->state.input;
-        const double dmax = opt.max_input_speed * dt, rmax = opt.max_input_rotation_speed * dt;
-        if (std::abs(in.insertion - prev.insertion) > dmax)
-          in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
-        if (std::abs(in.rotation - prev.rotation) > rmax)
-          in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
-        last_sequence = seq;
-        bind_device_limits();
-        do_tick(now, &in, seq);
-        any = true;
-      });
-      bind_device_limits();
-      if (any) {
-        // the device sets the pace; an idle tick only when it is late by half a period
-        deadline = mono_ns() + period_ns + period_ns / 2;
-      } else if (grid) {
-        do_tick(now, nullptr, -1);
-        deadline += period_ns;
-        if (mono_ns() > deadline) {
-          stats.overruns.fetch_add(1, std::memory_order_relaxed);
-          deadline = mono_ns() + period_ns;
-        }
-      }
-      if (opt.duration > 0 && now - t_start >= static_cast<std::int64_t>(opt.duration * 1e9))
-        stop_flag.store(true);
-    } else if (grid) {
-      // virtual device: trajectory or keys
-      DeviceInput in = vin;
-      if (run == RunState::kRunning) {
-        if (opt.trajectory) {
-          in = opt.trajectory->at(cur->spec.t0 + static_cast<double>(j + 1) * dt);
-        } else {
-          const double dir = (keys.push ? 1.0 : 0.0) - (keys.pull ? 1.0 : 0.0);
-          const double rot = (keys.rotate_ccw ? 1.0 : 0.0) - (keys.rotate_cw ? 1.0 : 0.0);
-          in.insertion = std::clamp(in.insertion + dir * opt.key_speed * dt, 0.0,
-                                    cur->model.spec.instrument.length);
-          in.rotation += rot * opt.key_rotation_speed * dt;
-        }
-        vin = in;
-      }
-      do_tick(now, &in, -1);
-      deadline += period_ns;
-      // an overrun: the tick ended after the next deadline; if far behind, do not burst
-      const std::int64_t end = mono_ns();
-      if (end > deadline) {
-        stats.overruns.fetch_add(1, std::memory_order_relaxed);
-        if (end - deadline > period_ns) deadline = end;
-      }
-      if (tick >= max_ticks) stop_flag.store(true);
-    }
-  }
+  Impl& s_;
+  const double dt_;               // [s] haptic period
+  const std::int64_t period_ns_;  // [ns] haptic period
+  const std::int64_t spin_ns_;    // [ns] spin before each deadline (virtual device)
+  const std::uint64_t max_ticks_;
+  const std::int64_t t_start_;     // [ns] monotonic start of the loop
+  const std::int64_t refresh_ns_;  // [ns] zero-command refresh interval while not connected
+  std::int64_t deadline_;          // [ns] next tick deadline
+  std::int64_t last_tick_ = -1;    // [ns] time of the last tick (-1: none yet)
+  std::uint64_t tick_ = 0;
 
-  // final snapshot says stopped; force ramped off is the device's job now (it has a watchdog)
-  snap.run = RunState::kStopped;
-  snapshot_box.store(snap);
-  if (device_mode) {
-    proto::Force f;
-    f.answered_sequence = last_sequence;
-    f.flags = proto::kForceLinkLost;  // the host goes away
-    link->send_force(f);              // a last zero command
-    link_box.store(link->stats());
-  }
-  if (cur != first_scene.get()) {
-    // hand the live scene back for destruction off this thread
-    while (retired.load(std::memory_order_acquire) != nullptr) std::this_thread::yield();
-    retired.store(cur, std::memory_order_release);
+  detail::Scene* cur_;
+  RunState run_;
+  UiCommand keys_{UiCommand::Type::kKeys};
+  SafetyFilter safety_;
+  std::uint64_t caps_seen_ = 0;
+  std::uint16_t last_sequence_ = 0;
+  double last_sent_force_ = 0.0;    // [N]
+  double last_sent_torque_ = 0.0;   // [N m]
+  std::int64_t last_force_tx_ = 0;  // [ns] when the last force frame went out
+
+  // per-scene state (reset by adopt_scene)
+  std::int64_t j_ = 0;  // steps in this scene
+  DeviceInput vin_;
+  std::int32_t tip_hint_ = -1;
+  LumenSample tip_sample_;
+  bool have_prev_tip_ = false;
+  Vec3 prev_tip_ = Vec3::Zero();  // [m]
+  int prev_contacts_ = 0;
+  bool prev_excessive_ = false;
+  double sum_abs_force_ = 0.0;  // [N]
+  std::uint64_t n_metric_steps_ = 0;
+  SessionMetrics metrics_;
+  Snapshot snap_;
+};
+
+void HapticSession::Impl::request_realtime_priority() noexcept {
+  if (!opt.realtime) return;
+  sched_param sp{};
+  sp.sched_priority = std::min(80, sched_get_priority_max(SCHED_FIFO));
+  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  rt_granted.store(rc == 0);
+  if (rc != 0)
+    log(LogLevel::kWarning, std::string("real-time priority (SCHED_FIFO) refused: ") +
+                                std::strerror(rc) +
+                                "; the haptic loop runs with normal scheduling (grant "
+                                "CAP_SYS_NICE or an rtprio limit for better timing)");
+}
+
+void HapticSession::Impl::haptic_main() noexcept {
+  request_realtime_priority();  // before the hook: this may log
+  if (opt.haptic_thread_hook) opt.haptic_thread_hook(true);
+  {
+    HapticLoop loop(*this);
+    loop.run();
   }
   if (opt.haptic_thread_hook) opt.haptic_thread_hook(false);
   haptic_done.store(true, std::memory_order_release);
+}
+
+HapticSession::Impl::HapticLoop::HapticLoop(Impl& impl) noexcept
+    : s_(impl),
+      dt_(1.0 / impl.opt.rate),
+      period_ns_(static_cast<std::int64_t>(std::llround(1e9 / impl.opt.rate))),
+      spin_ns_(std::clamp<std::int64_t>(
+          static_cast<std::int64_t>(std::llround(impl.opt.spin_before_deadline * 1e9)), 0,
+          period_ns_ / 4)),
+      max_ticks_(impl.opt.duration > 0 && !impl.device_mode
+                     ? static_cast<std::uint64_t>(std::llround(impl.opt.duration * impl.opt.rate))
+                     : ~0ull),
+      t_start_(mono_ns()),
+      refresh_ns_(impl.device_mode
+                      ? static_cast<std::int64_t>(impl.link->config().heartbeat_interval * 1e9)
+                      : 0),
+      deadline_(t_start_),
+      cur_(impl.first_scene.get()),
+      run_(impl.opt.start_paused ? RunState::kPaused : RunState::kRunning),
+      safety_(impl.initial_safety),  // (validated by the constructor)
+      vin_(cur_->state.input) {
+  s_.metrics_box.store(metrics_);
+}
+
+void HapticSession::Impl::HapticLoop::run() noexcept {
+  while (!s_.stop_flag.load(std::memory_order_relaxed)) {
+    wait_for_deadline();
+    const std::int64_t now = mono_ns();
+    const bool grid = now >= deadline_;
+    drain_commands();
+    adopt_scene();
+    if (s_.device_mode)
+      device_cycle(now, grid);
+    else if (grid)
+      virtual_cycle(now);
+  }
+  finish();
+}
+
+// wait for the deadline (or, with a device, for bytes from it)
+void HapticSession::Impl::HapticLoop::wait_for_deadline() noexcept {
+  if (s_.device_mode) {
+    const std::int64_t left = deadline_ - mono_ns();
+    if (left > 0) {
+      pollfd p{s_.link->poll_fd(), POLLIN, 0};
+      const timespec ts = to_timespec(left);
+      ppoll(&p, p.fd >= 0 ? 1 : 0, &ts, nullptr);
+    }
+    return;
+  }
+  // sleep to shortly before the deadline, then spin the rest: the wake-up latency of the
+  // timer lands in the spin instead of in the period
+  const timespec ts = to_timespec(deadline_ - spin_ns_);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+  while (mono_ns() < deadline_ && !s_.stop_flag.load(std::memory_order_relaxed)) {
+  }
+}
+
+// commands from the views
+void HapticSession::Impl::HapticLoop::drain_commands() noexcept {
+  UiCommand c;
+  while (s_.commands.pop(c)) {
+    switch (c.type) {
+      case UiCommand::Type::kStart:
+        run_ = RunState::kRunning;
+        break;
+      case UiCommand::Type::kPause:
+        run_ = RunState::kPaused;
+        break;
+      case UiCommand::Type::kStop:
+        s_.stop_flag.store(true);
+        break;
+      case UiCommand::Type::kKeys:
+        keys_ = c;
+        break;
+      case UiCommand::Type::kReset:
+      case UiCommand::Type::kScenario: {
+        SceneRequest rq;
+        rq.reset = c.type == UiCommand::Type::kReset;
+        rq.name = c.scenario;
+        rq.name.back() = '\0';
+        s_.requests.push(rq);  // full: dropped, the view may ask again
+        break;
+      }
+    }
+  }
+}
+
+// the device's declared maxima bind from the first sample after each hello on
+void HapticSession::Impl::HapticLoop::bind_device_limits() noexcept {
+  if (s_.link->caps_generation() == caps_seen_) return;
+  caps_seen_ = s_.link->caps_generation();
+  safety_.set_limits(
+      combine_limits(s_.opt.safety, s_.link->caps().max_force, s_.link->caps().max_torque));
+}
+
+// a scene built by the builder thread replaces the current one
+void HapticSession::Impl::HapticLoop::adopt_scene() noexcept {
+  detail::Scene* s = s_.incoming.load(std::memory_order_acquire);
+  if (!s || s_.retired.load(std::memory_order_acquire) != nullptr) return;
+  if (!s_.incoming.compare_exchange_strong(s, nullptr, std::memory_order_acq_rel)) return;
+  detail::Scene* old = cur_;
+  cur_ = s;
+  // the first scene belongs to Impl; others go back to the builder thread to be freed
+  if (old != s_.first_scene.get()) s_.retired.store(old, std::memory_order_release);
+  j_ = 0;
+  vin_ = cur_->state.input;
+  tip_hint_ = -1;
+  have_prev_tip_ = false;
+  prev_contacts_ = 0;
+  prev_excessive_ = false;
+  sum_abs_force_ = 0.0;
+  n_metric_steps_ = 0;
+  metrics_ = SessionMetrics{};
+}
+
+// one engine step per accepted motion sample, answered at once
+void HapticSession::Impl::HapticLoop::device_cycle(std::int64_t now, bool grid) noexcept {
+  bool any = false;
+  s_.link->poll(1e-9 * static_cast<double>(now), [&](const proto::Motion& m, std::uint16_t seq) {
+    // catch up with a device that jumped (e.g. it moved while the link was down)
+    DeviceInput in{m.insertion, m.rotation};
+    const DeviceInput& prev = cur_->state.input;
+    const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
+    if (std::abs(in.insertion - prev.insertion) > dmax)
+      in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
+    if (std::abs(in.rotation - prev.rotation) > rmax)
+      in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
+    last_sequence_ = seq;
+    bind_device_limits();
+    do_tick(now, &in, seq);
+    any = true;
+  });
+  bind_device_limits();
+  if (any) {
+    // the device sets the pace; an idle tick only when it is late by half a period
+    deadline_ = mono_ns() + period_ns_ + period_ns_ / 2;
+  } else if (grid) {
+    do_tick(now, nullptr, -1);
+    deadline_ += period_ns_;
+    if (mono_ns() > deadline_) {
+      s_.stats.overruns.fetch_add(1, std::memory_order_relaxed);
+      deadline_ = mono_ns() + period_ns_;
+    }
+  }
+  if (s_.opt.duration > 0 && now - t_start_ >= static_cast<std::int64_t>(s_.opt.duration * 1e9))
+    s_.stop_flag.store(true);
+}
+
+// virtual device: one step per deadline, driven by the trajectory or the keys
+void HapticSession::Impl::HapticLoop::virtual_cycle(std::int64_t now) noexcept {
+  const DeviceInput in = calc_virtual_input();
+  do_tick(now, &in, -1);
+  deadline_ += period_ns_;
+  // an overrun: the tick ended after the next deadline; if far behind, do not burst
+  const std::int64_t end = mono_ns();
+  if (end > deadline_) {
+    s_.stats.overruns.fetch_add(1, std::memory_order_relaxed);
+    if (end - deadline_ > period_ns_) deadline_ = end;
+  }
+  if (tick_ >= max_ticks_) s_.stop_flag.store(true);
+}
+
+DeviceInput HapticSession::Impl::HapticLoop::calc_virtual_input() noexcept {
+  DeviceInput in = vin_;
+  if (run_ != RunState::kRunning) return in;
+  if (s_.opt.trajectory) {
+    in = s_.opt.trajectory->at(cur_->spec.t0 + static_cast<double>(j_ + 1) * dt_);
+  } else {
+    const double dir = (keys_.push ? 1.0 : 0.0) - (keys_.pull ? 1.0 : 0.0);
+    const double rot = (keys_.rotate_ccw ? 1.0 : 0.0) - (keys_.rotate_cw ? 1.0 : 0.0);
+    in.insertion = std::clamp(in.insertion + dir * s_.opt.key_speed * dt_, 0.0,
+                              cur_->model.spec.instrument.length);
+    in.rotation += rot * s_.opt.key_rotation_speed * dt_;
+  }
+  vin_ = in;
+  return in;
+}
+
+// final snapshot says stopped; force ramped off is the device's job now (it has a watchdog)
+void HapticSession::Impl::HapticLoop::finish() noexcept {
+  snap_.run = RunState::kStopped;
+  s_.snapshot_box.store(snap_);
+  if (s_.device_mode) {
+    proto::Force f;
+    f.answered_sequence = last_sequence_;
+    f.flags = proto::kForceLinkLost;  // the host goes away
+    s_.link->send_force(f);           // a last zero command
+    s_.link_box.store(s_.link->stats());
+  }
+  if (cur_ != s_.first_scene.get()) {
+    // hand the live scene back for destruction off this thread
+    while (s_.retired.load(std::memory_order_acquire) != nullptr) std::this_thread::yield();
+    s_.retired.store(cur_, std::memory_order_release);
+  }
+}
+
+// one tick: step (when given an input and running), safety, command, snapshot, record
+void HapticSession::Impl::HapticLoop::do_tick(std::int64_t now, const DeviceInput* input,
+                                              std::int64_t sequence) noexcept {
+  const std::int64_t c0 = mono_ns();
+  StepResult st;
+  if (input && run_ == RunState::kRunning) {
+    st = step_scene(*input);
+    update_metrics();
+  }
+  const Command cmd = calc_command();
+  send_command(now, sequence, cmd);
+  publish_snapshot(st.speed, cmd);
+  record_tick(now, input, sequence, st.stepped, cmd);
+  update_telemetry(now, c0);
+}
+
+HapticSession::Impl::HapticLoop::StepResult HapticSession::Impl::HapticLoop::step_scene(
+    const DeviceInput& input) noexcept {
+  const double prev_ins = cur_->state.input.insertion;
+  ++j_;
+  const double t = cur_->spec.t0 + static_cast<double>(j_) * dt_;
+  step(cur_->model, cur_->state, cur_->workspace, input);
+  cur_->state.t = t;  // no drift from summing dt (as af::simulate)
+  cur_->state.report.t = t;
+  return {true, (cur_->state.input.insertion - prev_ins) / dt_};
+}
+
+// session metrics from the step just taken
+void HapticSession::Impl::HapticLoop::update_metrics() noexcept {
+  const StepReport& r = cur_->state.report;
+  const double fa = std::abs(r.f_proximal);
+  metrics_.procedure_time += dt_;
+  if (have_prev_tip_ && all_finite(r.p_tip))
+    metrics_.tip_path_length += (r.p_tip - prev_tip_).norm();
+  if (all_finite(r.p_tip)) {
+    prev_tip_ = r.p_tip;
+    have_prev_tip_ = true;
+  }
+  if (std::isfinite(fa)) {
+    metrics_.max_proximal_force = std::max(metrics_.max_proximal_force, fa);
+    sum_abs_force_ += fa;
+    ++n_metric_steps_;
+    metrics_.mean_proximal_force = sum_abs_force_ / static_cast<double>(n_metric_steps_);
+    if (fa > s_.opt.force_threshold) metrics_.time_above_threshold += dt_;
+  }
+  if (prev_contacts_ == 0 && r.contacts > 0) ++metrics_.wall_contacts;
+  prev_contacts_ = r.contacts;
+  const bool exc = (r.events & kEventExcessiveDeformation) != 0;
+  if (exc && !prev_excessive_) ++metrics_.excessive_deformation_events;
+  prev_excessive_ = exc;
+  s_.metrics_box.store(metrics_);
+}
+
+// the feedback force through the safety filter
+HapticSession::Impl::HapticLoop::Command HapticSession::Impl::HapticLoop::calc_command() noexcept {
+  Command cmd;
+  cmd.link = s_.device_mode ? s_.link->state() : LinkState::kVirtual;
+  cmd.active = run_ == RunState::kRunning && (!s_.device_mode || cmd.link == LinkState::kConnected);
+  const StepReport& r = cur_->state.report;
+  double fb = r.f_fused;
+  if (s_.opt.feedback == FeedbackForce::kProximal) fb = r.f_proximal;
+  if (s_.opt.feedback == FeedbackForce::kHand)
+    fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, cur_->model.spec.fusion);
+  cmd.flags = safety_.apply(fb, r.torque_proximal, dt_, cmd.active);
+  return cmd;
+}
+
+// the command to the device: answer every sample; while not connected, send the ramp until it
+// is at zero and then the zero command again every heartbeat interval, so that a device that
+// lost a frame or keeps its last command still ends at zero (docs/protocol.md §4)
+void HapticSession::Impl::HapticLoop::send_command(std::int64_t now, std::int64_t sequence,
+                                                   const Command& cmd) noexcept {
+  if (!s_.device_mode) return;
+  const bool changed = safety_.force() != last_sent_force_ || safety_.torque() != last_sent_torque_;
+  const bool refresh = s_.link->stats().handshakes > 0 && now - last_force_tx_ >= refresh_ns_;
+  if (sequence < 0 && (cmd.link == LinkState::kConnected || !(changed || refresh))) return;
+  proto::Force f;
+  f.answered_sequence = sequence >= 0 ? static_cast<std::uint16_t>(sequence) : last_sequence_;
+  f.force = safety_.force();
+  f.torque = safety_.torque();
+  f.flags = cmd.flags;
+  s_.link->send_force(f);
+  last_sent_force_ = f.force;
+  last_sent_torque_ = f.torque;
+  last_force_tx_ = now;
+}
+
+// snapshot for the views
+void HapticSession::Impl::HapticLoop::publish_snapshot(double speed, const Command& cmd) noexcept {
+  const StepReport& r = cur_->state.report;
+  snap_.tick = tick_;
+  snap_.scene_generation = cur_->spec.generation;
+  snap_.t = cur_->state.t;
+  snap_.report = r;
+  snap_.insertion_speed = speed;
+  if (cur_->model.spec.lumen && all_finite(r.p_tip)) {
+    cur_->model.spec.lumen->query_batch(std::span<const Vec3>(&r.p_tip, 1),
+                                        std::span<LumenSample>(&tip_sample_, 1),
+                                        std::span<std::int32_t>(&tip_hint_, 1));
+    snap_.tip_branch_index = tip_sample_.branch_index;
+    snap_.tip_arc_length = tip_sample_.arc_length;
+  }
+  snap_.weights = cur_->model.spec.fusion.w;
+  snap_.force_command = safety_.force();
+  snap_.torque_command = safety_.torque();
+  snap_.link = cmd.link;
+  snap_.run = run_;
+  snap_.force_threshold = s_.opt.force_threshold;
+  snap_.force_warning = std::abs(safety_.force()) > s_.opt.force_threshold;  // what is commanded
+  snap_.frames_dropped = s_.device_mode ? s_.link->stats().frames_dropped() : 0;
+  snap_.excessive_deformation_events = metrics_.excessive_deformation_events;
+  const int n = std::min<int>(static_cast<int>(cur_->state.x.size()), kMaxSnapshotNodes);
+  snap_.n_nodes = n;
+  for (int i = 0; i < n; ++i) {
+    const Vec3& x = cur_->state.x[static_cast<std::size_t>(i)];
+    snap_.x[static_cast<std::size_t>(i)] = {static_cast<float>(x.x()), static_cast<float>(x.y()),
+                                            static_cast<float>(x.z())};
+    snap_.contact_force[static_cast<std::size_t>(i)] =
+        i < static_cast<int>(cur_->state.contact.size())
+            ? static_cast<float>(cur_->state.contact[static_cast<std::size_t>(i)].normal_force)
+            : 0.0f;
+  }
+  snap_.telemetry.ticks = tick_ + 1;
+  s_.snapshot_box.store(snap_);
+  if (s_.device_mode) s_.link_box.store(s_.link->stats());
+}
+
+// the tick's record for the recorder thread
+void HapticSession::Impl::HapticLoop::record_tick(std::int64_t now, const DeviceInput* input,
+                                                  std::int64_t sequence, bool stepped,
+                                                  const Command& cmd) noexcept {
+  if (!s_.writer) return;
+  TickRecord rec;
+  rec.tick = tick_;
+  rec.generation = cur_->spec.generation;
+  rec.wall_time = 1e-9 * static_cast<double>(now - t_start_);
+  rec.flags = (stepped ? kTickStepped : 0u) | (run_ == RunState::kRunning ? kTickRunning : 0u) |
+              (cmd.active ? kTickSafetyActive : 0u) | (static_cast<std::uint32_t>(cmd.link) << 8) |
+              (static_cast<std::uint32_t>(cmd.flags) << 16);
+  rec.device_sequence = sequence >= 0 ? static_cast<std::uint32_t>(sequence) : 0xFFFFFFFFu;
+  rec.insertion = input ? input->insertion : 0.0;
+  rec.rotation = input ? input->rotation : 0.0;
+  rec.report = cur_->state.report;
+  rec.force_command = safety_.force();
+  rec.torque_command = safety_.torque();
+  rec.max_force = safety_.limits().max_force;
+  rec.max_torque = safety_.limits().max_torque;
+  if (!s_.records.push(rec)) s_.records_lost.fetch_add(1, std::memory_order_relaxed);
+}
+
+// loop telemetry: period, its error, compute time
+void HapticSession::Impl::HapticLoop::update_telemetry(std::int64_t now,
+                                                       std::int64_t compute_start) noexcept {
+  const std::int64_t c1 = mono_ns();
+  if (last_tick_ >= 0) {
+    const double p = 1e-9 * static_cast<double>(now - last_tick_);
+    s_.stats.period.add(p);
+    s_.stats.period_error.add(std::abs(p - dt_));
+  }
+  s_.stats.compute.add(1e-9 * static_cast<double>(c1 - compute_start));
+  s_.stats.ticks.store(tick_ + 1, std::memory_order_relaxed);
+  last_tick_ = now;
+  ++tick_;
 }
 
 // ---------------------------------------------------------------------------------------------
