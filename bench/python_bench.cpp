@@ -5,7 +5,10 @@
 #include <benchmark/benchmark.h>
 #include <pybind11/embed.h>
 
+#include <functional>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "engine.hpp"
 
@@ -13,7 +16,8 @@ namespace py = pybind11;
 
 namespace {
 
-constexpr int kLoop = 1000;  // Python steps per timed iteration
+constexpr int kLoop = 1000;    // Python steps per timed iteration
+constexpr int kBatches = 200;  // VectorEnv / NavBatch steps per run, from reset
 
 // __main__'s namespace with the package imported (never freed: it must outlive no interpreter)
 py::dict& globals() {
@@ -104,11 +108,51 @@ void BM_VectorEnvStep(benchmark::State& state) {
   py::exec("del venv\n", g);
 }
 
+// the same batch from C++ alone (no interpreter): the threads' scaling without Python
+void BM_NavBatchStep(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  const int k = static_cast<int>(state.range(1));
+  af::python::NavBatch b("aortic-arch", {"instrument.n_nodes=100"}, af::python::NavConfig{}, k,
+                         threads);
+  const auto n = static_cast<std::size_t>(k);
+  std::vector<double> obs(n * af::python::kObsSize), final_obs(obs.size()), reward(n),
+      info(n * af::python::kInfoSize), actions(2 * n);
+  std::unique_ptr<bool[]> terminated(new bool[n]), truncated(new bool[n]);
+  for (std::size_t i = 0; i < n; ++i) actions[2 * i] = 0.02, actions[2 * i + 1] = 0.5;
+  b.reset(0, obs.data());
+  for (auto _ : state) {
+    b.step(actions.data(), obs.data(), final_obs.data(), reward.data(), terminated.get(),
+           truncated.get(), info.data());
+    benchmark::DoNotOptimize(obs.data());
+  }
+  state.counters["threads"] = threads;
+  state.counters["env_steps_per_s"] =
+      benchmark::Counter(static_cast<double>(k) * static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate);
+}
+
 // wall-clock time throughout: the threaded benchmarks need it, and the rows compare like with like
 BENCHMARK(BM_CppStep)->Arg(3)->Arg(100)->Arg(200)->UseRealTime();
 BENCHMARK(BM_PythonStep)->Arg(3)->Arg(100)->Arg(200)->UseRealTime();
 BENCHMARK(BM_NavigationEnvStep)->Arg(100)->Arg(200)->UseRealTime();
-BENCHMARK(BM_VectorEnvStep)->Arg(1)->Arg(2)->UseRealTime()->MinTime(2.0);
+// the thread pool's own cost per batch: wake the worker, share 64 empty items, wait for it
+void BM_ThreadPoolHandoff(benchmark::State& state) {
+  af::python::ThreadPool pool(static_cast<int>(state.range(0)));
+  std::vector<int> hits(64);
+  const std::function<void(int)> fn = [&](int i) { hits[static_cast<std::size_t>(i)] = i; };
+  for (auto _ : state) {
+    pool.parallel_for(64, fn);
+    benchmark::DoNotOptimize(hits.data());
+  }
+  state.counters["threads"] = static_cast<double>(state.range(0));
+}
+
+// the batches: the same fixed number of batch steps from reset on 1 and 2 threads, since a batch's
+// cost grows along the episode (the wire goes deeper); a time-based count would run more batches,
+// deeper, on 2 threads and compare unlike work
+BENCHMARK(BM_VectorEnvStep)->Arg(1)->Arg(2)->UseRealTime()->Iterations(kBatches);
+BENCHMARK(BM_NavBatchStep)->Args({1, 64})->Args({2, 64})->UseRealTime()->Iterations(kBatches);
+BENCHMARK(BM_ThreadPoolHandoff)->Arg(1)->Arg(2)->UseRealTime();
 
 }  // namespace
 
