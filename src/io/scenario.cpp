@@ -73,6 +73,8 @@ Rule non_negative() { return {0.0, std::numeric_limits<double>::infinity(), fals
 Rule range(double lo, double hi, bool lo_open = false, bool hi_open = false) {
   return {lo, hi, lo_open, hi_open};
 }
+// a ModelSpec field's range, as validate(ModelSpec) checks it (angioforce/sim/model.hpp)
+Rule range(const FieldRange& r) { return {r.lo, r.hi, r.lo_open, r.hi_open}; }
 
 const json& empty_object() {
   static const json kEmpty = json::object();
@@ -629,7 +631,7 @@ ForceParams read_forces(Obj& root) {
     Obj c = f.object("friction");
     p.friction.mu = c.number("mu", p.friction.mu, non_negative());
     p.friction.stick_velocity =
-        c.number("stick_velocity_m_s", p.friction.stick_velocity, non_negative());
+        c.number("stick_velocity_m_s", p.friction.stick_velocity, range(kStickVelocityRange));
     c.finish();
   }
   {
@@ -945,7 +947,7 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   spec.fusion = read_fusion(root);
   {
     Obj s = root.object("sim");
-    spec.dt = s.number("dt_s", spec.dt, range(io_detail::kMinDt, io_detail::kMaxDt));
+    spec.dt = s.number("dt_s", spec.dt, range(kDtRange));
     spec.gravity = s.number("gravity_m_s2", spec.gravity, any_value());
     spec.mass_damping = s.number("mass_damping_per_s", spec.mass_damping, non_negative());
     spec.stiffness_damping =
@@ -957,9 +959,10 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   root.finish();
   if (sc.trajectory) check_insertion_fits(ctx, *sc.trajectory, spec.instrument.length);
 
-  // the engine's own checks, with the scenario's name in front
+  // the engine's own checks of the whole spec (the same as build_model's), with the scenario's
+  // name in front
   try {
-    (void)build_model(spec);
+    validate(spec);
   } catch (const std::invalid_argument& e) {
     fail(ctx, e.what());
   }

@@ -21,14 +21,34 @@ void require(bool ok, const char* field, double value, const char* rule) {
 bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 bool finite_nonneg(double v) { return std::isfinite(v) && v >= 0.0; }
 
+// "must be in [lo, hi]" (or "> lo", "<= hi"), the wording of the scenario reader
+std::string describe(const FieldRange& r) {
+  std::ostringstream t;
+  t.precision(6);
+  const bool has_lo = std::isfinite(r.lo), has_hi = std::isfinite(r.hi);
+  if (has_lo && !has_hi) {
+    t << (r.lo_open ? "must be > " : "must be >= ") << r.lo;
+  } else if (!has_lo && has_hi) {
+    t << (r.hi_open ? "must be < " : "must be <= ") << r.hi;
+  } else {
+    t << "must be in " << (r.lo_open ? "(" : "[") << r.lo << ", " << r.hi
+      << (r.hi_open ? ")" : "]");
+  }
+  return t.str();
+}
+
+void require_in(const FieldRange& r, const char* field, double value) {
+  if (!r.holds(value)) require(false, field, value, describe(r).c_str());
+}
+
 }  // namespace
 
-Model build_model(ModelSpec spec) {
-  // validate what the rest of the engine relies on
+void validate(const ModelSpec& spec) {
+  // what the rest of the engine relies on
   if (!spec.lumen) throw std::invalid_argument("model: no vessel lumen given");
   validate(spec.instrument);
-  require(finite_positive(spec.dt) && spec.dt <= 0.01, "sim.dt_s", spec.dt,
-          "must be in (0, 0.01] s");
+  (void)spec.instrument.node_arc_lengths();  // throws when too few nodes for the grading
+  require_in(kDtRange, "sim.dt_s", spec.dt);
   require(std::isfinite(spec.gravity), "sim.gravity_m_s2", spec.gravity, "must be finite");
   require(finite_nonneg(spec.mass_damping), "sim.mass_damping_per_s", spec.mass_damping,
           "must be >= 0");
@@ -39,7 +59,6 @@ Model build_model(ModelSpec spec) {
   const double dn = spec.access.direction.norm();
   require(std::isfinite(dn) && dn > 1e-12, "vessel.access.direction |d|", dn,
           "must be a finite non-zero vector");
-  spec.access.direction /= dn;
   const CollisionParams& c = spec.forces.collision;
   require(finite_positive(c.wall_modulus), "forces.collision.wall_modulus_pa", c.wall_modulus,
           "must be > 0");
@@ -51,8 +70,8 @@ Model build_model(ModelSpec spec) {
           c.stiff_wall_stiffness, "must be > 0");
   require(finite_nonneg(spec.forces.friction.mu), "forces.friction.mu", spec.forces.friction.mu,
           "must be >= 0");
-  require(finite_positive(spec.forces.friction.stick_velocity),
-          "forces.friction.stick_velocity_m_s", spec.forces.friction.stick_velocity, "must be > 0");
+  require_in(kStickVelocityRange, "forces.friction.stick_velocity_m_s",
+             spec.forces.friction.stick_velocity);
   require(finite_nonneg(spec.forces.blood.viscosity), "forces.blood.viscosity_pa_s",
           spec.forces.blood.viscosity, "must be >= 0");
   require(finite_nonneg(spec.forces.viscous.stokes_k), "forces.viscous.stokes_k",
@@ -64,6 +83,11 @@ Model build_model(ModelSpec spec) {
     if (spec.fusion.used[static_cast<std::size_t>(i)]) wsum += wi;
   }
   require(std::abs(wsum - 1.0) < 1e-6, "fusion weights sum", wsum, "must be 1");
+}
+
+Model build_model(ModelSpec spec) {
+  validate(spec);
+  spec.access.direction /= spec.access.direction.norm();  // (validated: finite, non-zero)
 
   // derive the discretization: node places, then per-node and per-edge properties
   Model m;

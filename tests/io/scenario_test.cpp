@@ -283,6 +283,44 @@ TEST(ScenarioSchema, BoundsAgreeWithTheReader) {
   EXPECT_GT(checked, 30);
 }
 
+// the model's own ranges (angioforce/sim/model.hpp) are the schema's, the reader's and
+// validate(ModelSpec)'s: each bound is stated by the schema, refused by the reader just past it
+// and by validate on a spec built in code
+TEST(ScenarioSchema, ModelRangesAreOneDefinition) {
+  const json schema = json::parse(test::read_file(AF_SOURCE_DIR "/docs/scenario.schema.json"));
+  const json& dt = schema.at(json::json_pointer("/$defs/sim/properties/dt_s"));
+  EXPECT_EQ(dt.at("minimum").get<double>(), kDtRange.lo);
+  EXPECT_EQ(dt.at("maximum").get<double>(), kDtRange.hi);
+  EXPECT_FALSE(kDtRange.lo_open || kDtRange.hi_open);
+  const json& sv = schema.at(
+      json::json_pointer("/$defs/forces/properties/friction/properties/stick_velocity_m_s"));
+  EXPECT_EQ(sv.at("exclusiveMinimum").get<double>(), kStickVelocityRange.lo);
+  EXPECT_TRUE(kStickVelocityRange.lo_open);
+  EXPECT_FALSE(sv.contains("minimum"));
+
+  // the reader refuses the bound itself, by the same rule
+  EXPECT_EQ(error_of([] { load_scenario("bend", {"forces.friction.stick_velocity_m_s=0"}); }),
+            "bend.json: forces.friction.stick_velocity_m_s = 0 must be > 0");
+  EXPECT_NO_THROW(load_scenario("bend", {"sim.dt_s=1e-6"}));
+  EXPECT_NO_THROW(load_scenario("bend", {"sim.dt_s=0.01"}));
+
+  // validate(ModelSpec) on the same bounds, without the reader
+  ModelSpec spec = load_scenario("bend").spec;
+  EXPECT_NO_THROW(validate(spec));
+  for (double bad : {std::nextafter(kDtRange.lo, 0.0), std::nextafter(kDtRange.hi, 1.0)}) {
+    ModelSpec s = spec;
+    s.dt = bad;
+    EXPECT_THROW(validate(s), std::invalid_argument) << bad;
+    EXPECT_THROW((void)build_model(s), std::invalid_argument) << bad;
+  }
+  ModelSpec s = spec;
+  s.forces.friction.stick_velocity = 0.0;
+  EXPECT_THROW(validate(s), std::invalid_argument);
+  s.dt = 1e-6;
+  s.forces.friction.stick_velocity = 1e-4;
+  EXPECT_NO_THROW((void)build_model(s));
+}
+
 void collect_bounded(const json& schema, const json& node, const json& value,
                      const std::string& path, std::vector<std::pair<std::string, json>>& out) {
   if (value.is_number()) {

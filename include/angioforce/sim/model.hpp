@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +33,30 @@ struct ModelSpec {
   /// blood flow and viscous forces are applied to the rod dynamics (not only reported)
   bool apply_flow_forces = true;
 };
+
+/// An interval of a ModelSpec field. Each range below is the one definition used by
+/// `validate(ModelSpec)`, by the scenario reader (key by key, naming file and key) and stated by
+/// docs/scenario.schema.json (tests/io/scenario_test.cpp checks that the schema agrees).
+struct FieldRange {
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  bool lo_open = false;  ///< lo itself is outside
+  bool hi_open = false;  ///< hi itself is outside
+  /// True when v lies in the interval (never for NaN).
+  constexpr bool holds(double v) const noexcept {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+};
+
+/// [s] sim.dt_s: from 50x below the fastest haptic rate (20 kHz) to 10 ms, the largest step the
+/// rod solver is validated for (docs/physics.md).
+inline constexpr FieldRange kDtRange{1e-6, 0.01};
+/// [m/s] forces.friction.stick_velocity_m_s: the friction law divides by it, so > 0.
+inline constexpr FieldRange kStickVelocityRange{0.0, std::numeric_limits<double>::infinity(), true};
+
+/// Throws std::invalid_argument naming the field and value when `spec` is not a valid model
+/// specification: the checks `build_model` makes, without building.
+void validate(const ModelSpec& spec);
 
 /// Immutable, validated model. Build with `build_model`.
 ///
@@ -63,7 +88,8 @@ struct Model {
   std::vector<double> node_gj;       ///< [N m] torsional stiffness GJ / l_i between edges i-1, i
 };
 
-/// Validates `spec` (throws std::invalid_argument naming the field and value) and derives.
+/// Validates `spec` (`validate(ModelSpec)`: throws std::invalid_argument naming the field and
+/// value) and derives.
 Model build_model(ModelSpec spec);
 
 /// Input from the device for one step.
