@@ -14,9 +14,9 @@
 #include <memory>
 #include <string>
 
+#include "angioforce/motion.hpp"
 #include "angioforce/reference/reference.hpp"
 #include "angioforce/sim/model.hpp"
-#include "angioforce/sim/trajectory.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
 
 namespace {

@@ -3,4 +3,4 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)
 af_module(device SOURCES protocol.cpp transport.cpp link.cpp emulator.cpp host_link.cpp
-          DEPS af_sim af_output PkgConfig::SERIALPORT)
+          DEPS af_output PkgConfig::SERIALPORT)

@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "angioforce/io/scenario.hpp"
+#include "angioforce/input_error.hpp"
 #include "angioforce/mesh/polydata.hpp"
 
 namespace af {

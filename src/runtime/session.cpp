@@ -19,8 +19,8 @@
 
 #include "angioforce/device/link.hpp"
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/lockfree.hpp"
 #include "angioforce/output/output_file.hpp"
-#include "angioforce/runtime/lockfree.hpp"
 #include "angioforce/runtime/recording.hpp"
 #include "angioforce/runtime/telemetry.hpp"
 #include "scene.hpp"

@@ -10,8 +10,8 @@
 #include <string>
 
 #include "angioforce/io/trace.hpp"
+#include "angioforce/motion.hpp"
 #include "angioforce/sim/simulate.hpp"
-#include "angioforce/sim/trajectory.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
 
 namespace af {

@@ -1,4 +1,4 @@
-#include "angioforce/runtime/lockfree.hpp"
+#include "angioforce/lockfree.hpp"
 
 #include <gtest/gtest.h>
 

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/motion.hpp"
 #include "angioforce/sim/model.hpp"
-#include "angioforce/sim/trajectory.hpp"
 
 namespace af::python {
 

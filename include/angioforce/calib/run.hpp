@@ -9,7 +9,7 @@
 
 #include "angioforce/calib/calibrate.hpp"
 #include "angioforce/calib/weights_json.hpp"
-#include "angioforce/sim/trajectory.hpp"
+#include "angioforce/motion.hpp"
 
 namespace af::calib {
 

@@ -13,7 +13,7 @@
 
 #include "angioforce/device/protocol.hpp"
 #include "angioforce/device/transport.hpp"
-#include "angioforce/sim/trajectory.hpp"
+#include "angioforce/motion.hpp"
 
 namespace af {
 

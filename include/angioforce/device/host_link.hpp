@@ -15,7 +15,7 @@
 #include <string>
 
 #include "angioforce/device/transport.hpp"
-#include "angioforce/runtime/lockfree.hpp"
+#include "angioforce/lockfree.hpp"
 
 namespace af {
 

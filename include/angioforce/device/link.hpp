@@ -11,9 +11,9 @@
 #include <cstdint>
 #include <memory>
 
+#include "angioforce/device/link_state.hpp"
 #include "angioforce/device/protocol.hpp"
 #include "angioforce/device/transport.hpp"
-#include "angioforce/runtime/live.hpp"
 
 namespace af {
 

@@ -9,24 +9,18 @@
 #include <utility>
 #include <vector>
 
+#include "angioforce/input_error.hpp"
+#include "angioforce/motion.hpp"
 #include "angioforce/sim/model.hpp"
-#include "angioforce/sim/trajectory.hpp"
 
 namespace af {
-
-/// Every input problem (files, JSON, values, trajectories): a one-line message that names the
-/// place ("bend.json:12:5: ...", "scenario.json: instrument.radius_m = -0.001 must be > 0").
-class InputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Scenario {
   std::string name;
   std::string description;
-  std::string source;         ///< "built-in" or the file path
-  nlohmann::json json;        ///< the scenario after defaults and --set overrides
-  ModelSpec spec;             ///< ready for build_model
+  std::string source;                    ///< "built-in" or the file path
+  nlohmann::json json;                   ///< the scenario after defaults and --set overrides
+  ModelSpec spec;                        ///< ready for build_model
   std::optional<Trajectory> trajectory;  ///< the scenario's own trajectory, if it has one
 };
 

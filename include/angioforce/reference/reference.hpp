@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "angioforce/motion.hpp"
 #include "angioforce/sim/model.hpp"
-#include "angioforce/sim/trajectory.hpp"
 
 namespace af {
 

@@ -10,18 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "angioforce/device/link_state.hpp"
 #include "angioforce/sim/model.hpp"
 
 namespace af {
 
 constexpr int kMaxSnapshotNodes = 1024;
-
-enum class LinkState : std::uint8_t {
-  kVirtual = 0,    ///< built-in virtual device
-  kHandshake = 1,  ///< waiting for the device's hello, or acknowledged and for its first sample
-  kConnected = 2,  ///< motion samples arrive (the watchdog runs)
-  kLinkLost = 3,   ///< watchdog tripped or device fault: force ramped to zero, a hello is needed
-};
 
 enum class RunState : std::uint8_t { kRunning = 0, kPaused = 1, kStopped = 2 };
 
@@ -39,20 +33,20 @@ struct LoopTelemetry {
 /// State of the session at one tick; trivially copyable, fixed size.
 struct Snapshot {
   std::uint64_t tick = 0;
-  std::uint64_t scene_generation = 0;  ///< changes when the scenario is switched or reset
-  double t = 0.0;                      ///< [s] session time
-  StepReport report;                   ///< the engine's forces at this tick
-  double insertion_speed = 0.0;        ///< [m/s]
-  int tip_branch_index = -1;           ///< branch of the lumen the tip is in
-  double tip_arc_length = 0.0;         ///< [m] along that branch
+  std::uint64_t scene_generation = 0;            ///< changes when the scenario is switched or reset
+  double t = 0.0;                                ///< [s] session time
+  StepReport report;                             ///< the engine's forces at this tick
+  double insertion_speed = 0.0;                  ///< [m/s]
+  int tip_branch_index = -1;                     ///< branch of the lumen the tip is in
+  double tip_arc_length = 0.0;                   ///< [m] along that branch
   std::array<double, kNumComponents> weights{};  ///< fusion weights in use
-  double force_command = 0.0;          ///< [N] axial force sent to the device after safety
-  double torque_command = 0.0;         ///< [N m]
+  double force_command = 0.0;   ///< [N] axial force sent to the device after safety
+  double torque_command = 0.0;  ///< [N m]
   LinkState link = LinkState::kVirtual;
   RunState run = RunState::kRunning;
-  bool force_warning = false;          ///< |f_proximal| above the configured threshold
-  double force_threshold = 0.5;        ///< [N]
-  std::uint64_t frames_dropped = 0;    ///< malformed / rejected device frames
+  bool force_warning = false;        ///< |f_proximal| above the configured threshold
+  double force_threshold = 0.5;      ///< [N]
+  std::uint64_t frames_dropped = 0;  ///< malformed / rejected device frames
   std::uint64_t excessive_deformation_events = 0;
   LoopTelemetry telemetry;
   int n_nodes = 0;
@@ -65,22 +59,22 @@ struct SceneInfo {
   std::uint64_t generation = 0;
   std::string scenario_name;
   std::string device_name;
-  double instrument_radius = 0.0;      ///< [m]
+  double instrument_radius = 0.0;  ///< [m]
   CenterlineTree centerline;
-  std::vector<float> surface_vertices; ///< [m] xyz triples of the lumen surface (may be empty:
-                                       ///  then draw tubes from the centerline)
+  std::vector<float> surface_vertices;  ///< [m] xyz triples of the lumen surface (may be empty:
+                                        ///  then draw tubes from the centerline)
   std::vector<std::uint32_t> surface_triangles;
-  double max_deformation = 3.0e-3;     ///< [m] the collision model's cap (for warnings)
+  double max_deformation = 3.0e-3;  ///< [m] the collision model's cap (for warnings)
 };
 
 /// Metrics of a session (issue 6 §7), accumulated every tick.
 struct SessionMetrics {
-  double procedure_time = 0.0;         ///< [s] time in the running state
-  double tip_path_length = 0.0;        ///< [m]
-  double max_proximal_force = 0.0;     ///< [N] max |f_proximal|
-  double mean_proximal_force = 0.0;    ///< [N] mean |f_proximal|
-  double time_above_threshold = 0.0;   ///< [s]
-  std::uint64_t wall_contacts = 0;     ///< contact onsets (0 -> >0 contacts)
+  double procedure_time = 0.0;                     ///< [s] time in the running state
+  double tip_path_length = 0.0;                    ///< [m]
+  double max_proximal_force = 0.0;                 ///< [N] max |f_proximal|
+  double mean_proximal_force = 0.0;                ///< [N] mean |f_proximal|
+  double time_above_threshold = 0.0;               ///< [s]
+  std::uint64_t wall_contacts = 0;                 ///< contact onsets (0 -> >0 contacts)
   std::uint64_t excessive_deformation_events = 0;  ///< onsets of dX > max_deformation
 };
 
@@ -88,7 +82,7 @@ struct SessionMetrics {
 struct UiCommand {
   enum class Type : std::uint8_t { kStart, kPause, kReset, kStop, kScenario, kKeys } type;
   bool push = false, pull = false, rotate_ccw = false, rotate_cw = false;  ///< for kKeys
-  std::array<char, 128> scenario{};    ///< for kScenario: a built-in name, NUL-terminated
+  std::array<char, 128> scenario{};  ///< for kScenario: a built-in name, NUL-terminated
 };
 
 /// What a running session offers to other threads. Every call is thread-safe and never blocks

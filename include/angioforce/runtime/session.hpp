@@ -19,9 +19,9 @@
 #include <vector>
 
 #include "angioforce/fusion/fusion.hpp"
+#include "angioforce/motion.hpp"
 #include "angioforce/runtime/live.hpp"
 #include "angioforce/runtime/safety.hpp"
-#include "angioforce/sim/trajectory.hpp"
 
 namespace af {
 

@@ -12,6 +12,7 @@
 #include "angioforce/forces/forces.hpp"
 #include "angioforce/fusion/fusion.hpp"
 #include "angioforce/instrument/instrument.hpp"
+#include "angioforce/motion.hpp"
 #include "angioforce/vessel/lumen.hpp"
 
 namespace af {
@@ -91,12 +92,6 @@ struct Model {
 /// Validates `spec` (`validate(ModelSpec)`: throws std::invalid_argument naming the field and
 /// value) and derives.
 Model build_model(ModelSpec spec);
-
-/// Input from the device for one step.
-struct DeviceInput {
-  double insertion = 0.0;  ///< [m] instrument length past the access point
-  double rotation = 0.0;   ///< [rad] axial rotation of the proximal end
-};
 
 /// Bit flags of StepReport::events.
 enum StepEvent : std::uint32_t {

@@ -4,8 +4,8 @@
 #include <functional>
 #include <vector>
 
+#include "angioforce/motion.hpp"
 #include "angioforce/sim/model.hpp"
-#include "angioforce/sim/trajectory.hpp"
 
 namespace af {
 
