@@ -24,13 +24,9 @@ void BM_CppStep(benchmark::State& st) {
   af::State s = af::make_state(m);
   af::Workspace w = af::make_workspace(m);
   af::feed_to(m, s, w, {kInsertion, 0.0}, 2.0);
-  std::int64_t steps = 0;
   for (auto _ : st) {
-    // what af_sim_step does besides its lookup: step, then t without drift
+    // what af_sim_step does besides its lookup
     af::step(m, s, w, af::DeviceInput{kInsertion, 0.0});
-    ++steps;
-    s.t = static_cast<double>(steps) * m.spec.dt;
-    s.report.t = s.t;
     benchmark::DoNotOptimize(s.report.f_fused);
   }
   st.counters["contacts"] = s.report.contacts;

@@ -37,7 +37,6 @@ struct SimObj {
   Model model;
   State state;
   Workspace work;
-  std::int64_t steps = 0;          // steps since create/reset: t = steps * dt
   std::vector<float> surface_xyz;  // [m] display surface, built once
   std::vector<std::uint32_t> surface_tri;
 };
@@ -151,11 +150,7 @@ void fill_report(const StepReport& r, af_report& o) noexcept {
 }
 
 inline void do_step(SimObj& s, double insertion, double rotation) noexcept {
-  step(s.model, s.state, s.work, DeviceInput{insertion, rotation});
-  ++s.steps;
-  const double t = static_cast<double>(s.steps) * s.model.spec.dt;  // no drift (as simulate)
-  s.state.t = t;
-  s.state.report.t = t;
+  step(s.model, s.state, s.work, DeviceInput{insertion, rotation});  // t = n_steps dt
 }
 
 int size_error(const char* where, const char* what, std::size_t given, std::size_t needed) {
@@ -251,7 +246,6 @@ int af_sim_reset(af_sim sim) {
   return guard(__func__, [&](const char* fn) -> int {
     AF_SIM(s, sim);
     s.state = make_state(s.model);
-    s.steps = 0;
     return AF_OK;
   });
 }

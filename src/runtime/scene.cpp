@@ -27,7 +27,7 @@ std::unique_ptr<Scene> build_scene(const SceneSpec& spec, const std::string& dev
   sc->state = make_state(sc->model);
   sc->workspace = make_workspace(sc->model);
   if (spec.feed) feed_like_simulate(sc->model, sc->state, sc->workspace, *spec.feed);
-  sc->state.t = spec.t0;
+  set_time(sc->state, spec.t0);
   // the view's static description of the scene
   auto info = std::make_shared<SceneInfo>();
   info->generation = spec.generation;

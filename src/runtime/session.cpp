@@ -472,10 +472,7 @@ HapticSession::Impl::HapticLoop::StepResult HapticSession::Impl::HapticLoop::ste
     const DeviceInput& input) noexcept {
   const double prev_ins = cur_->state.input.insertion;
   ++j_;
-  const double t = cur_->spec.t0 + static_cast<double>(j_) * dt_;
-  step(cur_->model, cur_->state, cur_->workspace, input);
-  cur_->state.t = t;  // no drift from summing dt (as af::simulate)
-  cur_->state.report.t = t;
+  step(cur_->model, cur_->state, cur_->workspace, input);  // t = spec.t0 + j dt (set_time)
   return {true, (cur_->state.input.insertion - prev_ins) / dt_};
 }
 

@@ -150,7 +150,6 @@ State make_state(const Model& m) {
   s.twist.assign(n - 1, 0.0);
   s.twist_rate.assign(n - 1, 0.0);
   s.ref_dir.assign(n - 1, any_orthogonal(m.spec.access.direction));
-  s.deformation.assign(n, 0.0);
   s.hints.assign(n, -1);
   s.hints_mid.assign(n - 1, -1);
   s.contact.assign(n, NodeContact{});

@@ -35,7 +35,7 @@ std::vector<StepReport> simulate(const Model& m, const Trajectory& traj,
     // let it settle for 0.2 s
     feed_to(m, s, w, first, 0.2);
   }
-  s.t = t0;
+  set_time(s, t0);
   const double duration = traj.t.back() - t0;
   const long long n_steps = simulate_step_count(duration, m.spec.dt);
   const int every = std::max(1, opt.record_every);
@@ -44,9 +44,7 @@ std::vector<StepReport> simulate(const Model& m, const Trajectory& traj,
   const long long progress_every = std::max<long long>(1, n_steps / 200);
   for (long long j = 1; j <= n_steps; ++j) {
     const double t = t0 + static_cast<double>(j) * m.spec.dt;
-    step(m, s, w, traj.at(t));
-    s.t = t;  // no drift from summing dt
-    s.report.t = t;
+    step(m, s, w, traj.at(t));  // s.t = t: from the step count
     if (j % every == 0) out.push_back(s.report);
     if (opt.progress && j % progress_every == 0) opt.progress(static_cast<double>(j) / n_steps);
   }

@@ -47,7 +47,6 @@ void place_in_sheath(const Model& m, State& s, double insertion, double rotation
   for (int i = 0; i < m.n_nodes; ++i) {
     s.x[i] = p + (insertion - material_from_tip(m, i)) * d;
     s.v[i].setZero();
-    s.deformation[i] = 0.0;
     s.hints[i] = -1;
     s.contact[i] = NodeContact{};
   }
@@ -738,7 +737,6 @@ void report_forces(StepCtx& c) noexcept {
   for (int i = 0; i < n; ++i) {
     NodeContact& nc = s.contact[i];
     nc = NodeContact{};
-    s.deformation[i] = 0.0;
     if (i < c.k || w.contact_k[i] <= 0.0) continue;
     const Vec3& nn = w.contact_n[i];
     const double into_wall = -nn.dot(s.v[i]) * dt;
@@ -757,7 +755,6 @@ void report_forces(StepCtx& c) noexcept {
     nc.normal_force = fc;
     nc.friction_force = ff;
     nc.n_wall = nn;
-    s.deformation[i] = dX;
     rep.f_collision += fc;
     rep.f_friction += ff;
     rep.max_deformation = std::max(rep.max_deformation, dX);
@@ -783,7 +780,6 @@ void report_forces(StepCtx& c) noexcept {
       if (dX > nc.deformation) {
         nc.deformation = dX;
         nc.n_wall = nn;
-        s.deformation[i] = dX;
       }
     }
     rep.f_collision += fc;
@@ -801,7 +797,7 @@ void report_forces(StepCtx& c) noexcept {
   }
   rep.f_sum = rep.f_collision + rep.f_friction + rep.f_blood + rep.f_viscous;
   rep.f_fused = calc_fused_force(m.spec.fusion, rep.components());
-  s.t += dt;
+  s.t = s.t_origin + static_cast<double>(s.n_steps + 1 - s.n_origin) * dt;  // no drift
   rep.t = s.t;
   rep.insertion = c.q;
   rep.rotation = c.in.rotation;

@@ -24,13 +24,14 @@ void copy_into(std::vector<T>& dst, const std::vector<T>& src) {
 // every field of State (angioforce/sim/model.hpp): a field left out survives a reset
 void copy_state(State& dst, const State& src) {
   dst.t = src.t;
+  dst.t_origin = src.t_origin;
+  dst.n_origin = src.n_origin;
   dst.input = src.input;
   copy_into(dst.x, src.x);
   copy_into(dst.v, src.v);
   copy_into(dst.twist, src.twist);
   copy_into(dst.twist_rate, src.twist_rate);
   copy_into(dst.ref_dir, src.ref_dir);
-  copy_into(dst.deformation, src.deformation);
   copy_into(dst.hints, src.hints);
   copy_into(dst.hints_mid, src.hints_mid);
   copy_into(dst.contact, src.contact);
@@ -84,8 +85,8 @@ std::vector<StepReport> Engine::run(const Trajectory& traj) {
       feed_to(model_, state_, ws_, first, std::max(0.1, first.insertion / feed_speed));
       feed_to(model_, state_, ws_, first, 0.2);
     }
-    state_.t = t0;
   }
+  set_time(state_, t0);
   const double duration = traj.t.back() - t0;
   if (!(duration > -0.5 * dt)) {
     throw InputError("trajectory: ends at t = " + format_num(traj.t.back()) +
@@ -96,9 +97,7 @@ std::vector<StepReport> Engine::run(const Trajectory& traj) {
   out.reserve(static_cast<std::size_t>(std::max<long long>(n_steps, 0)));
   for (long long j = 1; j <= n_steps; ++j) {
     const double t = t0 + static_cast<double>(j) * dt;
-    af::step(model_, state_, ws_, traj.at(t));
-    state_.t = t;
-    state_.report.t = t;
+    af::step(model_, state_, ws_, traj.at(t));  // state_.t = t: from the step count
     out.push_back(state_.report);
   }
   return out;
@@ -187,8 +186,8 @@ NavTask::NavTask(const std::string& scenario, const std::vector<std::string>& ov
     feed_to(e.model(), e.state(), e.workspace(), to, 0.2);
   }
   start_state_ = engine_.state();
-  start_state_.t = 0.0;
   start_state_.n_steps = 0;
+  set_time(start_state_, 0.0);
   reset(0);
 }
 
@@ -204,8 +203,8 @@ void NavTask::reset(std::int64_t seed) {
     Engine& e = engine_;
     const DeviceInput to{config_.start_insertion + di, dr};
     feed_to(e.model(), e.state(), e.workspace(), to, std::max(0.05, di / 0.1));
-    e.state().t = 0.0;
     e.state().n_steps = 0;
+    set_time(e.state(), 0.0);
   }
   tip_hint_ = -1;
   episode_steps_ = 0;

@@ -146,26 +146,40 @@ struct NodeContact {
 };
 
 /// Dynamic state: everything that changes per step. Sized by `make_state`.
+///
+/// state: what `step` reads and advances; a copy of these restores a run exactly.
+/// input: set by the caller, read by `step`.
+/// output: written by every step for the caller; `step` never reads it back.
 struct State {
-  double t = 0.0;                  ///< [s]
-  DeviceInput input;               ///< last accepted input
-  std::vector<Vec3> x;             ///< [m] node positions, 0 = proximal end, n-1 = tip
-  std::vector<Vec3> v;             ///< [m/s] node velocities
-  std::vector<double> twist;       ///< [rad] edge rotation angle about its axis (n-1 edges)
-  std::vector<double> twist_rate;  ///< [rad/s]
-  /// reference director a_e of each edge, orthogonal to its tangent, moved by time-parallel
-  /// transport; the material frame is a_e turned by twist[e] about the tangent
+  // time: derived from the step count, t = t_origin + (n_steps - n_origin) dt, so that no
+  // caller has to overwrite it to avoid the drift of summing dt; `set_time` moves the origin
+  double t = 0.0;                  ///< [s] output: time after the last step
+  double t_origin = 0.0;           ///< [s] state: the time at step count n_origin
+  std::uint64_t n_origin = 0;      ///< state: the step count at t_origin
+  std::uint64_t n_steps = 0;       ///< state: steps taken since make_state
+  DeviceInput input;               ///< state: last accepted input
+  std::vector<Vec3> x;             ///< [m] state: node positions, 0 = proximal end, n-1 = tip
+  std::vector<Vec3> v;             ///< [m/s] state: node velocities
+  std::vector<double> twist;       ///< [rad] state: edge rotation angle about its axis (n-1)
+  std::vector<double> twist_rate;  ///< [rad/s] state
+  /// state: reference director a_e of each edge, orthogonal to its tangent, moved by
+  /// time-parallel transport; the material frame is a_e turned by twist[e] about the tangent
   std::vector<Vec3> ref_dir;
-  std::vector<double> deformation;      ///< [m] last wall deformation dX per node (0: no contact)
-  std::vector<std::int32_t> hints;      ///< lumen query hints per node
-  std::vector<std::int32_t> hints_mid;  ///< lumen query hints per edge midpoint
-  std::vector<NodeContact> contact;     ///< last step's per-node contact
-  /// [N] user-applied external force per node (tests, magnetic steering); zero by default
+  std::vector<std::int32_t> hints;      ///< state: lumen query hints per node (warm starts)
+  std::vector<std::int32_t> hints_mid;  ///< state: lumen query hints per edge midpoint
+  /// [N] input: user-applied external force per node (tests, magnetic steering); zero by default
   std::vector<Vec3> f_applied;
-  StepReport report;  ///< last step's report
-  std::uint64_t n_steps = 0;
-  std::uint64_t n_faults = 0;  ///< steps that hit kEventNonFinite
+  std::vector<NodeContact> contact;  ///< output: last step's per-node contact
+  StepReport report;                 ///< output: last step's report
+  std::uint64_t n_faults = 0;        ///< output: steps that hit kEventNonFinite
 };
+
+/// Sets the time of `s` to `t` [s]: after k more steps it is t + k dt (from the step count).
+inline void set_time(State& s, double t) noexcept {
+  s.t = t;
+  s.t_origin = t;
+  s.n_origin = s.n_steps;
+}
 
 /// Scratch memory for `step`, allocated once.
 struct Workspace {
