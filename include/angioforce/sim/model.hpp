@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "angioforce/forces/forces.hpp"
 #include "angioforce/fusion/fusion.hpp"
 #include "angioforce/instrument/instrument.hpp"
+#include "angioforce/motion.hpp"
 #include "angioforce/vessel/lumen.hpp"
 
 namespace af {
@@ -32,6 +34,30 @@ struct ModelSpec {
   /// blood flow and viscous forces are applied to the rod dynamics (not only reported)
   bool apply_flow_forces = true;
 };
+
+/// An interval of a ModelSpec field. Each range below is the one definition used by
+/// `validate(ModelSpec)`, by the scenario reader (key by key, naming file and key) and stated by
+/// docs/scenario.schema.json (tests/io/scenario_test.cpp checks that the schema agrees).
+struct FieldRange {
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+  bool lo_open = false;  ///< lo itself is outside
+  bool hi_open = false;  ///< hi itself is outside
+  /// True when v lies in the interval (never for NaN).
+  constexpr bool holds(double v) const noexcept {
+    return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+  }
+};
+
+/// [s] sim.dt_s: from 50x below the fastest haptic rate (20 kHz) to 10 ms, the largest step the
+/// rod solver is validated for (docs/physics.md).
+inline constexpr FieldRange kDtRange{1e-6, 0.01};
+/// [m/s] forces.friction.stick_velocity_m_s: the friction law divides by it, so > 0.
+inline constexpr FieldRange kStickVelocityRange{0.0, std::numeric_limits<double>::infinity(), true};
+
+/// Throws std::invalid_argument naming the field and value when `spec` is not a valid model
+/// specification: the checks `build_model` makes, without building.
+void validate(const ModelSpec& spec);
 
 /// Immutable, validated model. Build with `build_model`.
 ///
@@ -63,14 +89,9 @@ struct Model {
   std::vector<double> node_gj;       ///< [N m] torsional stiffness GJ / l_i between edges i-1, i
 };
 
-/// Validates `spec` (throws std::invalid_argument naming the field and value) and derives.
+/// Validates `spec` (`validate(ModelSpec)`: throws std::invalid_argument naming the field and
+/// value) and derives.
 Model build_model(ModelSpec spec);
-
-/// Input from the device for one step.
-struct DeviceInput {
-  double insertion = 0.0;  ///< [m] instrument length past the access point
-  double rotation = 0.0;   ///< [rad] axial rotation of the proximal end
-};
 
 /// Bit flags of StepReport::events.
 enum StepEvent : std::uint32_t {
@@ -125,26 +146,40 @@ struct NodeContact {
 };
 
 /// Dynamic state: everything that changes per step. Sized by `make_state`.
+///
+/// state: what `step` reads and advances; a copy of these restores a run exactly.
+/// input: set by the caller, read by `step`.
+/// output: written by every step for the caller; `step` never reads it back.
 struct State {
-  double t = 0.0;                  ///< [s]
-  DeviceInput input;               ///< last accepted input
-  std::vector<Vec3> x;             ///< [m] node positions, 0 = proximal end, n-1 = tip
-  std::vector<Vec3> v;             ///< [m/s] node velocities
-  std::vector<double> twist;       ///< [rad] edge rotation angle about its axis (n-1 edges)
-  std::vector<double> twist_rate;  ///< [rad/s]
-  /// reference director a_e of each edge, orthogonal to its tangent, moved by time-parallel
-  /// transport; the material frame is a_e turned by twist[e] about the tangent
+  // time: derived from the step count, t = t_origin + (n_steps - n_origin) dt, so that no
+  // caller has to overwrite it to avoid the drift of summing dt; `set_time` moves the origin
+  double t = 0.0;                  ///< [s] output: time after the last step
+  double t_origin = 0.0;           ///< [s] state: the time at step count n_origin
+  std::uint64_t n_origin = 0;      ///< state: the step count at t_origin
+  std::uint64_t n_steps = 0;       ///< state: steps taken since make_state
+  DeviceInput input;               ///< state: last accepted input
+  std::vector<Vec3> x;             ///< [m] state: node positions, 0 = proximal end, n-1 = tip
+  std::vector<Vec3> v;             ///< [m/s] state: node velocities
+  std::vector<double> twist;       ///< [rad] state: edge rotation angle about its axis (n-1)
+  std::vector<double> twist_rate;  ///< [rad/s] state
+  /// state: reference director a_e of each edge, orthogonal to its tangent, moved by
+  /// time-parallel transport; the material frame is a_e turned by twist[e] about the tangent
   std::vector<Vec3> ref_dir;
-  std::vector<double> deformation;      ///< [m] last wall deformation dX per node (0: no contact)
-  std::vector<std::int32_t> hints;      ///< lumen query hints per node
-  std::vector<std::int32_t> hints_mid;  ///< lumen query hints per edge midpoint
-  std::vector<NodeContact> contact;     ///< last step's per-node contact
-  /// [N] user-applied external force per node (tests, magnetic steering); zero by default
+  std::vector<std::int32_t> hints;      ///< state: lumen query hints per node (warm starts)
+  std::vector<std::int32_t> hints_mid;  ///< state: lumen query hints per edge midpoint
+  /// [N] input: user-applied external force per node (tests, magnetic steering); zero by default
   std::vector<Vec3> f_applied;
-  StepReport report;  ///< last step's report
-  std::uint64_t n_steps = 0;
-  std::uint64_t n_faults = 0;  ///< steps that hit kEventNonFinite
+  std::vector<NodeContact> contact;  ///< output: last step's per-node contact
+  StepReport report;                 ///< output: last step's report
+  std::uint64_t n_faults = 0;        ///< output: steps that hit kEventNonFinite
 };
+
+/// Sets the time of `s` to `t` [s]: after k more steps it is t + k dt (from the step count).
+inline void set_time(State& s, double t) noexcept {
+  s.t = t;
+  s.t_origin = t;
+  s.n_origin = s.n_steps;
+}
 
 /// Scratch memory for `step`, allocated once.
 struct Workspace {
