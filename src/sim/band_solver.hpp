@@ -2,7 +2,7 @@
 // Symmetric positive definite banded linear solver (Cholesky, L L^T, lower band storage).
 //
 // Written by hand because Eigen has no banded Cholesky and the rod's system (3 DOF per node,
-// bending couples nodes two apart: half-bandwidth 8) is small enough that a 40-line in-place
+// bending couples nodes two apart: half-bandwidth 8) is small enough that a short in-place
 // solver on preallocated storage beats pulling in LAPACK's dpbsv for it; it allocates nothing,
 // which the haptic path requires. Cost: O(n kd^2) to factor, O(n kd) to solve.
 
@@ -22,7 +22,77 @@ struct BandView {
 
 /// Factors the band in place into its Cholesky factor L. Returns false when a pivot is not
 /// positive (matrix not SPD), leaving the band partly overwritten.
-inline bool band_cholesky(const BandView& a) noexcept {
+///
+/// Right-looking (column by column): once column j's pivot is known, its kd entries below are
+/// divided by it and their outer product is taken off the trailing kd x kd triangle. The
+/// divisions and updates of one column are independent of each other, so they pipeline, where
+/// the row-by-row (left-looking) order chains every entry of a row on the one before. Each
+/// entry receives the same updates in the same order (column p = i - kd, ..., j - 1, then the
+/// division), so the factor is bit-for-bit the row-by-row one.
+template <int KD>
+inline bool band_cholesky_fixed(double* band, int n) noexcept {
+  constexpr int w = KD + 1;
+  for (int j = 0; j < n; ++j) {
+    double* col = band + static_cast<std::ptrdiff_t>(j) * w;  // row j: col[0] = A(j, j)
+    const double piv = col[0];
+    if (!(piv > 0.0)) return false;
+    const double d = std::sqrt(piv);
+    col[0] = d;
+    // L(j + t, j) is stored at band[(j + t) w + t]
+    double l[KD];
+    const int m = std::min(KD, n - 1 - j);
+    if (m == KD) {
+      for (int t = 0; t < KD; ++t) l[t] = (col[(t + 1) * w + t + 1] /= d);
+      for (int t = 1; t <= KD; ++t) {
+        double* row = col + t * w;  // row j + t: A(j + t, j + u) at row[t - u]
+        for (int u = 1; u <= t; ++u) row[t - u] -= l[t - 1] * l[u - 1];
+      }
+    } else {
+      for (int t = 0; t < m; ++t) l[t] = (col[(t + 1) * w + t + 1] /= d);
+      for (int t = 1; t <= m; ++t) {
+        double* row = col + t * w;
+        for (int u = 1; u <= t; ++u) row[t - u] -= l[t - 1] * l[u - 1];
+      }
+    }
+  }
+  return true;
+}
+
+/// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky_fixed.
+/// Forward substitution runs by columns (y_j is final once rows above have subtracted their
+/// part, in the row order), back substitution by rows, both in the row-by-row operation order.
+template <int KD>
+inline void band_solve_fixed(const double* band, int n, double* b) noexcept {
+  constexpr int w = KD + 1;
+  // forward substitution L y = b
+  for (int j = 0; j < n; ++j) {
+    const double* col = band + static_cast<std::ptrdiff_t>(j) * w;
+    const double y = b[j] / col[0];
+    b[j] = y;
+    const int m = std::min(KD, n - 1 - j);
+    if (m == KD) {
+      for (int t = 1; t <= KD; ++t) b[j + t] -= col[t * w + t] * y;
+    } else {
+      for (int t = 1; t <= m; ++t) b[j + t] -= col[t * w + t] * y;
+    }
+  }
+  // back substitution L^T x = y: x_i = (y_i - sum_{p > i} L(p, i) x_p) / L(i, i)
+  for (int i = n - 1; i >= 0; --i) {
+    const double* col = band + static_cast<std::ptrdiff_t>(i) * w;
+    double sum = b[i];
+    const int m = std::min(KD, n - 1 - i);
+    if (m == KD) {
+      for (int t = 1; t <= KD; ++t) sum -= col[t * w + t] * b[i + t];
+    } else {
+      for (int t = 1; t <= m; ++t) sum -= col[t * w + t] * b[i + t];
+    }
+    b[i] = sum / col[0];
+  }
+}
+
+/// Row-by-row (left-looking) Cholesky of any half-bandwidth, in place. Returns false when a
+/// pivot is not positive.
+inline bool band_cholesky_rows(const BandView& a) noexcept {
   // row i of the factor is stored at row_i[i - p] for p in [i - kd, i]: dot products of two rows
   // run backwards through memory with unit stride
   const int w = a.kd + 1;
@@ -45,8 +115,8 @@ inline bool band_cholesky(const BandView& a) noexcept {
   return true;
 }
 
-/// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky.
-inline void band_solve(const BandView& l, double* b) noexcept {
+/// Row-by-row solve of L L^T x = b in place with the factor of band_cholesky_rows.
+inline void band_solve_rows(const BandView& l, double* b) noexcept {
   const int w = l.kd + 1;
   // forward substitution L y = b
   for (int i = 0; i < l.n; ++i) {
@@ -62,6 +132,22 @@ inline void band_solve(const BandView& l, double* b) noexcept {
     for (int p = i + 1; p <= p1; ++p)
       sum -= l.band[static_cast<std::ptrdiff_t>(p) * w + (p - i)] * b[p];
     b[i] = sum / l.band[static_cast<std::ptrdiff_t>(i) * w];
+  }
+}
+
+/// Factors the band in place into its Cholesky factor L: the unrolled path for the rod's
+/// kd = 8, the row-by-row one otherwise (both give the same bits). Returns false when a pivot is
+/// not positive (matrix not SPD), leaving the band partly overwritten.
+inline bool band_cholesky(const BandView& a) noexcept {
+  return a.kd == 8 ? band_cholesky_fixed<8>(a.band, a.n) : band_cholesky_rows(a);
+}
+
+/// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky.
+inline void band_solve(const BandView& l, double* b) noexcept {
+  if (l.kd == 8) {
+    band_solve_fixed<8>(l.band, l.n, b);
+  } else {
+    band_solve_rows(l, b);
   }
 }
 
