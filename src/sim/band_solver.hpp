@@ -12,12 +12,17 @@
 
 namespace af::detail {
 
-/// View of a band matrix: row i holds A(i, j) for j in [i - kd, i] at band[i*(kd+1) + (i-j)].
+/// View of a band matrix, lower band stored by columns (LAPACK's 'L' band layout): column j
+/// holds A(i, j) for i in [j, j + kd] at band[j*(kd+1) + (i-j)], so that the entries the
+/// factorization and both substitutions walk are contiguous. Entries past row n - 1 at the end
+/// of the last columns are storage only.
 struct BandView {
   double* band;
   int n;
   int kd;
-  double& at(int i, int j) const noexcept { return band[i * (kd + 1) + (i - j)]; }
+  double& at(int i, int j) const noexcept {
+    return band[static_cast<std::ptrdiff_t>(j) * (kd + 1) + (i - j)];
+  }
 };
 
 /// Factors the band in place into its Cholesky factor L. Returns false when a pivot is not
@@ -25,33 +30,34 @@ struct BandView {
 ///
 /// Right-looking (column by column): once column j's pivot is known, its kd entries below are
 /// divided by it and their outer product is taken off the trailing kd x kd triangle. The
-/// divisions and updates of one column are independent of each other, so they pipeline, where
-/// the row-by-row (left-looking) order chains every entry of a row on the one before. Each
-/// entry receives the same updates in the same order (column p = i - kd, ..., j - 1, then the
-/// division), so the factor is bit-for-bit the row-by-row one.
+/// divisions and updates of one column are independent of each other, so they pipeline (and
+/// vectorize), where the row-by-row (left-looking) order chains every entry of a row on the one
+/// before. Each entry receives the same updates in the same order (columns p = i - kd, ..., j - 1,
+/// then the division), so the factor is bit for bit the row-by-row one.
 template <int KD>
 inline bool band_cholesky_fixed(double* band, int n) noexcept {
   constexpr int w = KD + 1;
   for (int j = 0; j < n; ++j) {
-    double* col = band + static_cast<std::ptrdiff_t>(j) * w;  // row j: col[0] = A(j, j)
+    double* col = band + static_cast<std::ptrdiff_t>(j) * w;  // col[t] = A(j + t, j)
     const double piv = col[0];
     if (!(piv > 0.0)) return false;
     const double d = std::sqrt(piv);
     col[0] = d;
-    // L(j + t, j) is stored at band[(j + t) w + t]
-    double l[KD];
     const int m = std::min(KD, n - 1 - j);
     if (m == KD) {
-      for (int t = 0; t < KD; ++t) l[t] = (col[(t + 1) * w + t + 1] /= d);
-      for (int t = 1; t <= KD; ++t) {
-        double* row = col + t * w;  // row j + t: A(j + t, j + u) at row[t - u]
-        for (int u = 1; u <= t; ++u) row[t - u] -= l[t - 1] * l[u - 1];
+      for (int t = 1; t <= KD; ++t) col[t] /= d;
+      // column j + u: A(j + t, j + u) at cu[t - u]
+      for (int u = 1; u <= KD; ++u) {
+        double* cu = col + u * w;
+        const double lu = col[u];
+        for (int t = u; t <= KD; ++t) cu[t - u] -= col[t] * lu;
       }
     } else {
-      for (int t = 0; t < m; ++t) l[t] = (col[(t + 1) * w + t + 1] /= d);
-      for (int t = 1; t <= m; ++t) {
-        double* row = col + t * w;
-        for (int u = 1; u <= t; ++u) row[t - u] -= l[t - 1] * l[u - 1];
+      for (int t = 1; t <= m; ++t) col[t] /= d;
+      for (int u = 1; u <= m; ++u) {
+        double* cu = col + u * w;
+        const double lu = col[u];
+        for (int t = u; t <= m; ++t) cu[t - u] -= col[t] * lu;
       }
     }
   }
@@ -59,8 +65,8 @@ inline bool band_cholesky_fixed(double* band, int n) noexcept {
 }
 
 /// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky_fixed.
-/// Forward substitution runs by columns (y_j is final once rows above have subtracted their
-/// part, in the row order), back substitution by rows, both in the row-by-row operation order.
+/// Forward substitution runs by columns (y_j is final once the rows above have subtracted
+/// their part, in the row order), back substitution by rows: both in the row-by-row order.
 template <int KD>
 inline void band_solve_fixed(const double* band, int n, double* b) noexcept {
   constexpr int w = KD + 1;
@@ -71,9 +77,9 @@ inline void band_solve_fixed(const double* band, int n, double* b) noexcept {
     b[j] = y;
     const int m = std::min(KD, n - 1 - j);
     if (m == KD) {
-      for (int t = 1; t <= KD; ++t) b[j + t] -= col[t * w + t] * y;
+      for (int t = 1; t <= KD; ++t) b[j + t] -= col[t] * y;
     } else {
-      for (int t = 1; t <= m; ++t) b[j + t] -= col[t * w + t] * y;
+      for (int t = 1; t <= m; ++t) b[j + t] -= col[t] * y;
     }
   }
   // back substitution L^T x = y: x_i = (y_i - sum_{p > i} L(p, i) x_p) / L(i, i)
@@ -82,33 +88,28 @@ inline void band_solve_fixed(const double* band, int n, double* b) noexcept {
     double sum = b[i];
     const int m = std::min(KD, n - 1 - i);
     if (m == KD) {
-      for (int t = 1; t <= KD; ++t) sum -= col[t * w + t] * b[i + t];
+      for (int t = 1; t <= KD; ++t) sum -= col[t] * b[i + t];
     } else {
-      for (int t = 1; t <= m; ++t) sum -= col[t * w + t] * b[i + t];
+      for (int t = 1; t <= m; ++t) sum -= col[t] * b[i + t];
     }
     b[i] = sum / col[0];
   }
 }
 
-/// Row-by-row (left-looking) Cholesky of any half-bandwidth, in place. Returns false when a
-/// pivot is not positive.
+/// Row-by-row (left-looking) Cholesky of any half-bandwidth, in place: the reference order.
+/// Returns false when a pivot is not positive.
 inline bool band_cholesky_rows(const BandView& a) noexcept {
-  // row i of the factor is stored at row_i[i - p] for p in [i - kd, i]: dot products of two rows
-  // run backwards through memory with unit stride
-  const int w = a.kd + 1;
   for (int i = 0; i < a.n; ++i) {
-    double* row_i = a.band + static_cast<std::ptrdiff_t>(i) * w;
     const int j0 = std::max(0, i - a.kd);
     for (int j = j0; j <= i; ++j) {
-      const double* row_j = a.band + static_cast<std::ptrdiff_t>(j) * w;
       const int p0 = std::max(j0, j - a.kd);
-      double sum = row_i[i - j];
-      for (int p = p0; p < j; ++p) sum -= row_i[i - p] * row_j[j - p];
+      double sum = a.at(i, j);
+      for (int p = p0; p < j; ++p) sum -= a.at(i, p) * a.at(j, p);
       if (i == j) {
         if (!(sum > 0.0)) return false;
-        row_i[0] = std::sqrt(sum);
+        a.at(i, i) = std::sqrt(sum);
       } else {
-        row_i[i - j] = sum / row_j[0];
+        a.at(i, j) = sum / a.at(j, j);
       }
     }
   }
@@ -117,21 +118,18 @@ inline bool band_cholesky_rows(const BandView& a) noexcept {
 
 /// Row-by-row solve of L L^T x = b in place with the factor of band_cholesky_rows.
 inline void band_solve_rows(const BandView& l, double* b) noexcept {
-  const int w = l.kd + 1;
   // forward substitution L y = b
   for (int i = 0; i < l.n; ++i) {
-    const double* row_i = l.band + static_cast<std::ptrdiff_t>(i) * w;
     double sum = b[i];
-    for (int p = std::max(0, i - l.kd); p < i; ++p) sum -= row_i[i - p] * b[p];
-    b[i] = sum / row_i[0];
+    for (int p = std::max(0, i - l.kd); p < i; ++p) sum -= l.at(i, p) * b[p];
+    b[i] = sum / l.at(i, i);
   }
   // back substitution L^T x = y
   for (int i = l.n - 1; i >= 0; --i) {
     double sum = b[i];
     const int p1 = std::min(l.n - 1, i + l.kd);
-    for (int p = i + 1; p <= p1; ++p)
-      sum -= l.band[static_cast<std::ptrdiff_t>(p) * w + (p - i)] * b[p];
-    b[i] = sum / l.band[static_cast<std::ptrdiff_t>(i) * w];
+    for (int p = i + 1; p <= p1; ++p) sum -= l.at(p, i) * b[p];
+    b[i] = sum / l.at(i, i);
   }
 }
 

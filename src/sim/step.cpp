@@ -60,19 +60,19 @@ void place_in_sheath(const Model& m, State& s, double insertion, double rotation
 
 namespace {
 
-// add a 3x3 block to the symmetric band: a diagonal block (lower triangle) at node bi, or the
-// off-diagonal block (bi, bj), bi > bj, in full
+// add a 3x3 block to the symmetric band (stored by columns): a diagonal block (lower triangle)
+// at node bi, or the off-diagonal block (bi, bj), bi > bj, in full
 inline void add_diag_block(const BandView& a, int bi, const Mat3& blk) noexcept {
-  for (int r = 0; r < 3; ++r) {
-    double* row = a.band + static_cast<std::ptrdiff_t>(3 * bi + r) * (a.kd + 1);
-    for (int c = 0; c <= r; ++c) row[r - c] += blk(r, c);
+  for (int c = 0; c < 3; ++c) {
+    double* col = &a.at(3 * bi + c, 3 * bi + c);
+    for (int r = c; r < 3; ++r) col[r - c] += blk(r, c);
   }
 }
 inline void add_offdiag_block(const BandView& a, int bi, int bj, const Mat3& blk) noexcept {
   const int off = 3 * (bi - bj);
-  for (int r = 0; r < 3; ++r) {
-    double* row = a.band + static_cast<std::ptrdiff_t>(3 * bi + r) * (a.kd + 1);
-    for (int c = 0; c < 3; ++c) row[off + r - c] += blk(r, c);
+  for (int c = 0; c < 3; ++c) {
+    double* col = &a.at(3 * bj + c, 3 * bj + c);
+    for (int r = 0; r < 3; ++r) col[off + r - c] += blk(r, c);
   }
 }
 inline void add_diag_scalar(const BandView& a, int bi, double v) noexcept {
@@ -496,7 +496,9 @@ void assemble_system(StepCtx& c) noexcept {
   const int n = c.n;
   const double dt = c.dt;
   const int n0 = std::max(0, c.k - 1);
-  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(3 * n0) * (kBand + 1), w.band.end(), 0.0);
+  // the band is stored by columns: rows from 3 n0 on reach back kBand columns before it
+  const int c0 = std::max(0, 3 * n0 - kBand);
+  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(c0) * (kBand + 1), w.band.end(), 0.0);
   const BandView a{w.band.data(), 3 * n, kBand};
   for (int i = n0; i < n; ++i) {
     add_diag_scalar(a, i, m.mass[i] / (dt * dt));
