@@ -1,5 +1,5 @@
 #pragma once
-// Symmetric positive definite banded linear solver (Cholesky, L L^T, lower band storage).
+// Symmetric positive definite banded linear solver (L D L^T, lower band storage).
 //
 // Written by hand because Eigen has no banded Cholesky and the rod's system (3 DOF per node,
 // bending couples nodes two apart: half-bandwidth 8) is small enough that a short in-place
@@ -25,56 +25,66 @@ struct BandView {
   }
 };
 
-/// Factors the band in place into its Cholesky factor L. Returns false when a pivot is not
-/// positive (matrix not SPD), leaving the band partly overwritten.
+/// Factors the band in place as A = L D L^T (L unit lower triangular, D diagonal; the square-
+/// root-free Cholesky), with 1 / D(j) kept in place of each diagonal entry so that the solve
+/// multiplies instead of dividing. Returns false when a pivot is not positive (matrix not SPD),
+/// leaving the band partly overwritten.
 ///
-/// Right-looking (column by column): once column j's pivot is known, its kd entries below are
-/// divided by it and their outer product is taken off the trailing kd x kd triangle. The
-/// divisions and updates of one column are independent of each other, so they pipeline (and
-/// vectorize), where the row-by-row (left-looking) order chains every entry of a row on the one
-/// before. Each entry receives the same updates in the same order (columns p = i - kd, ..., j - 1,
-/// then the division), so the factor is bit for bit the row-by-row one.
+/// Right-looking (column by column): once column j's pivot is known, its KD entries below are
+/// scaled by it and their outer product is taken off the trailing KD x KD triangle. The work of
+/// one column is independent and vectorizes; what chains the columns is one division and one
+/// multiply-subtract per column, where the row-by-row (left-looking) order chained every entry
+/// of a row on the one before.
 template <int KD>
-inline bool band_cholesky_fixed(double* band, int n) noexcept {
+inline bool band_ldlt(const BandView& a) noexcept {
+  static_assert(KD >= 1);
   constexpr int w = KD + 1;
+  const int n = a.n;
   for (int j = 0; j < n; ++j) {
-    double* col = band + static_cast<std::ptrdiff_t>(j) * w;  // col[t] = A(j + t, j)
+    double* col = a.band + static_cast<std::ptrdiff_t>(j) * w;  // col[t] = A(j + t, j)
     const double piv = col[0];
     if (!(piv > 0.0)) return false;
-    const double d = std::sqrt(piv);
-    col[0] = d;
+    const double inv = 1.0 / piv;
+    col[0] = inv;
     const int m = std::min(KD, n - 1 - j);
+    // A(j + t, j + u) -= L(j + t, j) D(j) L(j + u, j) = L(j + t, j) A(j + u, j), at cu[t - u]
+    double a_col[KD];
     if (m == KD) {
-      for (int t = 1; t <= KD; ++t) col[t] /= d;
-      // column j + u: A(j + t, j + u) at cu[t - u]
+      for (int t = 1; t <= KD; ++t) {
+        a_col[t - 1] = col[t];
+        col[t] *= inv;
+      }
       for (int u = 1; u <= KD; ++u) {
         double* cu = col + u * w;
-        const double lu = col[u];
-        for (int t = u; t <= KD; ++t) cu[t - u] -= col[t] * lu;
+        const double au = a_col[u - 1];
+        for (int t = u; t <= KD; ++t) cu[t - u] -= col[t] * au;
       }
     } else {
-      for (int t = 1; t <= m; ++t) col[t] /= d;
+      for (int t = 1; t <= m; ++t) {
+        a_col[t - 1] = col[t];
+        col[t] *= inv;
+      }
       for (int u = 1; u <= m; ++u) {
         double* cu = col + u * w;
-        const double lu = col[u];
-        for (int t = u; t <= m; ++t) cu[t - u] -= col[t] * lu;
+        const double au = a_col[u - 1];
+        for (int t = u; t <= m; ++t) cu[t - u] -= col[t] * au;
       }
     }
   }
   return true;
 }
 
-/// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky_fixed.
-/// Forward substitution runs by columns (y_j is final once the rows above have subtracted
-/// their part, in the row order), back substitution by rows: both in the row-by-row order.
+/// Solves L D L^T x = b in place (b becomes x) with the factor from band_ldlt<KD>. Both
+/// substitutions run by columns, so that each unknown waits on one multiply-subtract of the
+/// one before it, not on a sum over the band.
 template <int KD>
-inline void band_solve_fixed(const double* band, int n, double* b) noexcept {
+inline void band_ldlt_solve(const BandView& l, double* b) noexcept {
   constexpr int w = KD + 1;
+  const int n = l.n;
   // forward substitution L y = b
   for (int j = 0; j < n; ++j) {
-    const double* col = band + static_cast<std::ptrdiff_t>(j) * w;
-    const double y = b[j] / col[0];
-    b[j] = y;
+    const double* col = l.band + static_cast<std::ptrdiff_t>(j) * w;
+    const double y = b[j];
     const int m = std::min(KD, n - 1 - j);
     if (m == KD) {
       for (int t = 1; t <= KD; ++t) b[j + t] -= col[t] * y;
@@ -82,70 +92,18 @@ inline void band_solve_fixed(const double* band, int n, double* b) noexcept {
       for (int t = 1; t <= m; ++t) b[j + t] -= col[t] * y;
     }
   }
-  // back substitution L^T x = y: x_i = (y_i - sum_{p > i} L(p, i) x_p) / L(i, i)
-  for (int i = n - 1; i >= 0; --i) {
-    const double* col = band + static_cast<std::ptrdiff_t>(i) * w;
-    double sum = b[i];
-    const int m = std::min(KD, n - 1 - i);
+  // back substitution L^T x = D^-1 y: x_j = y_j / D(j) - sum_{p > j} L(p, j) x_p, each sum
+  // taking its terms as the x_p become known (p from the bottom up)
+  for (int j = n - 1; j >= 0; --j) {
+    const double* col = l.band + static_cast<std::ptrdiff_t>(j) * w;
+    double sum = 0.0;
+    const int m = std::min(KD, n - 1 - j);
     if (m == KD) {
-      for (int t = 1; t <= KD; ++t) sum -= col[t] * b[i + t];
+      for (int t = KD; t >= 1; --t) sum += col[t] * b[j + t];
     } else {
-      for (int t = 1; t <= m; ++t) sum -= col[t] * b[i + t];
+      for (int t = m; t >= 1; --t) sum += col[t] * b[j + t];
     }
-    b[i] = sum / col[0];
-  }
-}
-
-/// Row-by-row (left-looking) Cholesky of any half-bandwidth, in place: the reference order.
-/// Returns false when a pivot is not positive.
-inline bool band_cholesky_rows(const BandView& a) noexcept {
-  for (int i = 0; i < a.n; ++i) {
-    const int j0 = std::max(0, i - a.kd);
-    for (int j = j0; j <= i; ++j) {
-      const int p0 = std::max(j0, j - a.kd);
-      double sum = a.at(i, j);
-      for (int p = p0; p < j; ++p) sum -= a.at(i, p) * a.at(j, p);
-      if (i == j) {
-        if (!(sum > 0.0)) return false;
-        a.at(i, i) = std::sqrt(sum);
-      } else {
-        a.at(i, j) = sum / a.at(j, j);
-      }
-    }
-  }
-  return true;
-}
-
-/// Row-by-row solve of L L^T x = b in place with the factor of band_cholesky_rows.
-inline void band_solve_rows(const BandView& l, double* b) noexcept {
-  // forward substitution L y = b
-  for (int i = 0; i < l.n; ++i) {
-    double sum = b[i];
-    for (int p = std::max(0, i - l.kd); p < i; ++p) sum -= l.at(i, p) * b[p];
-    b[i] = sum / l.at(i, i);
-  }
-  // back substitution L^T x = y
-  for (int i = l.n - 1; i >= 0; --i) {
-    double sum = b[i];
-    const int p1 = std::min(l.n - 1, i + l.kd);
-    for (int p = i + 1; p <= p1; ++p) sum -= l.at(p, i) * b[p];
-    b[i] = sum / l.at(i, i);
-  }
-}
-
-/// Factors the band in place into its Cholesky factor L: the unrolled path for the rod's
-/// kd = 8, the row-by-row one otherwise (both give the same bits). Returns false when a pivot is
-/// not positive (matrix not SPD), leaving the band partly overwritten.
-inline bool band_cholesky(const BandView& a) noexcept {
-  return a.kd == 8 ? band_cholesky_fixed<8>(a.band, a.n) : band_cholesky_rows(a);
-}
-
-/// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky.
-inline void band_solve(const BandView& l, double* b) noexcept {
-  if (l.kd == 8) {
-    band_solve_fixed<8>(l.band, l.n, b);
-  } else {
-    band_solve_rows(l, b);
+    b[j] = b[j] * col[0] - sum;
   }
 }
 

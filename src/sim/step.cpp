@@ -558,7 +558,7 @@ void assemble_system(StepCtx& c) noexcept {
   }
 }
 
-// eliminate the known sheath increments and solve the free block by banded Cholesky
+// eliminate the known sheath increments and solve the free block by banded L D L^T
 void solve_positions(StepCtx& c) noexcept {
   using detail::kBand;
   Workspace& w = c.w;
@@ -571,9 +571,9 @@ void solve_positions(StepCtx& c) noexcept {
   if (kdof >= ndof) return;
   const BandView af{w.band.data() + static_cast<std::size_t>(kdof) * (kBand + 1), ndof - kdof,
                     kBand};
-  c.ok = band_cholesky(af);
+  c.ok = band_ldlt<kBand>(af);
   if (!c.ok) return;
-  band_solve(af, w.rhs.data() + kdof);
+  band_ldlt_solve<kBand>(af, w.rhs.data() + kdof);
   for (int r = kdof; r < ndof; ++r) w.dx[r] = w.rhs[r];
 }
 

@@ -1,6 +1,5 @@
-// The rod's banded SPD solver (src/sim/band_solver.hpp) against Eigen's dense Cholesky, and its
-// unrolled kd = 8 path against the general row-by-row one: the step's results must not depend
-// on which of the two ran, so they are compared bit for bit.
+// The rod's banded SPD solver (src/sim/band_solver.hpp) against Eigen's dense Cholesky, for the
+// rod's half-bandwidth 8 and another one.
 #include "band_solver.hpp"
 
 #include <gtest/gtest.h>
@@ -38,14 +37,14 @@ Problem make_problem(int n, int kd, unsigned seed) {
 // sizes below, at and above the bandwidth (the tail loop and the unrolled one)
 class BandSolver : public ::testing::TestWithParam<int> {};
 
-TEST_P(BandSolver, MatchesDenseCholesky) {
-  const int n = GetParam();
-  const Problem p = make_problem(n, 8, 7u + static_cast<unsigned>(n));
+template <int KD>
+void expect_matches_dense(int n, unsigned seed) {
+  const Problem p = make_problem(n, KD, seed);
   std::vector<double> band = p.band;
-  const af::detail::BandView v{band.data(), n, 8};
-  ASSERT_TRUE(af::detail::band_cholesky(v));
+  const af::detail::BandView v{band.data(), n, KD};
+  ASSERT_TRUE(af::detail::band_ldlt<KD>(v));
   Eigen::VectorXd x = p.rhs;
-  af::detail::band_solve(v, x.data());
+  af::detail::band_ldlt_solve<KD>(v, x.data());
   const Eigen::VectorXd ref = p.dense.llt().solve(p.rhs);
   // expected: the dense solution; tolerance: a few ulps times the condition (about 3 here)
   EXPECT_LE((x - ref).lpNorm<Eigen::Infinity>(), 1e-13 * ref.lpNorm<Eigen::Infinity>());
@@ -54,17 +53,10 @@ TEST_P(BandSolver, MatchesDenseCholesky) {
             1e-13 * p.rhs.lpNorm<Eigen::Infinity>());
 }
 
-TEST_P(BandSolver, UnrolledPathIsBitForBitTheGeneralOne) {
-  const int n = GetParam();
-  const Problem p = make_problem(n, 8, 11u + static_cast<unsigned>(n));
-  std::vector<double> fast = p.band, slow = p.band;
-  ASSERT_TRUE(af::detail::band_cholesky(af::detail::BandView{fast.data(), n, 8}));
-  ASSERT_TRUE(af::detail::band_cholesky_rows(af::detail::BandView{slow.data(), n, 8}));
-  EXPECT_EQ(0, std::memcmp(fast.data(), slow.data(), fast.size() * sizeof(double)));
-  Eigen::VectorXd xf = p.rhs, xs = p.rhs;
-  af::detail::band_solve(af::detail::BandView{fast.data(), n, 8}, xf.data());
-  af::detail::band_solve_rows(af::detail::BandView{slow.data(), n, 8}, xs.data());
-  EXPECT_EQ(0, std::memcmp(xf.data(), xs.data(), static_cast<std::size_t>(n) * sizeof(double)));
+TEST_P(BandSolver, MatchesDenseSolve) { expect_matches_dense<8>(GetParam(), 7u + GetParam()); }
+
+TEST_P(BandSolver, OtherBandwidthMatchesDenseSolve) {
+  expect_matches_dense<3>(GetParam(), 13u + GetParam());
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, BandSolver, ::testing::Values(1, 5, 8, 9, 30, 600));
@@ -73,18 +65,19 @@ TEST(BandSolverTest, RejectsMatrixThatIsNotPositiveDefinite) {
   Problem p = make_problem(40, 8, 3u);
   const af::detail::BandView v{p.band.data(), 40, 8};
   v.at(20, 20) = -1.0;  // expected: a non-positive pivot at row 20 at the latest
-  EXPECT_FALSE(af::detail::band_cholesky(v));
+  EXPECT_FALSE(af::detail::band_ldlt<8>(v));
 }
 
-TEST(BandSolverTest, OtherBandwidthsTakeTheGeneralPath) {
-  const Problem p = make_problem(50, 3, 5u);
-  std::vector<double> band = p.band;
-  const af::detail::BandView v{band.data(), 50, 3};
-  ASSERT_TRUE(af::detail::band_cholesky(v));
-  Eigen::VectorXd x = p.rhs;
-  af::detail::band_solve(v, x.data());
-  const Eigen::VectorXd ref = p.dense.llt().solve(p.rhs);
-  EXPECT_LE((x - ref).lpNorm<Eigen::Infinity>(), 1e-13 * ref.lpNorm<Eigen::Infinity>());
+TEST(BandSolverTest, SameInputSameBits) {
+  // the step must be bit-for-bit repeatable: two solves of one system agree exactly
+  const Problem p = make_problem(300, 8, 21u);
+  std::vector<double> b1 = p.band, b2 = p.band;
+  Eigen::VectorXd x1 = p.rhs, x2 = p.rhs;
+  ASSERT_TRUE(af::detail::band_ldlt<8>(af::detail::BandView{b1.data(), 300, 8}));
+  ASSERT_TRUE(af::detail::band_ldlt<8>(af::detail::BandView{b2.data(), 300, 8}));
+  af::detail::band_ldlt_solve<8>(af::detail::BandView{b1.data(), 300, 8}, x1.data());
+  af::detail::band_ldlt_solve<8>(af::detail::BandView{b2.data(), 300, 8}, x2.data());
+  EXPECT_EQ(0, std::memcmp(x1.data(), x2.data(), 300 * sizeof(double)));
 }
 
 }  // namespace
