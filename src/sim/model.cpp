@@ -82,6 +82,8 @@ Model build_model(ModelSpec spec) {
   m.rest_turn.assign(nn, 0.0);
   m.node_gj.assign(nn, 0.0);
   m.edge_ea.resize(nn - 1);
+  m.inv_edge_len.resize(nn - 1);
+  m.joint_weight.assign(nn, 0.0);
   m.edge_inertia.resize(nn - 1);
   for (int i = 0; i < n; ++i) {
     const RodPoint q = ip.at(m.u[i]);
@@ -95,6 +97,7 @@ Model build_model(ModelSpec spec) {
     m.area[i] = kPi * q.radius * q.radius;
     m.ei[i] = q.ei;
     m.node_gj[i] = q.gj / cell;
+    if (i > 0 && i + 1 < n) m.joint_weight[i] = q.ei / (0.5 * (m.edge_len[i - 1] + m.edge_len[i]));
     if (i > 0 && i + 1 < n) {
       // rest turning angle: the rest curvature integrated over the node's cell
       m.rest_turn[i] =
@@ -105,6 +108,7 @@ Model build_model(ModelSpec spec) {
   for (int e = 0; e + 1 < n; ++e) {
     const RodPoint q = ip.at(0.5 * (m.u[e] + m.u[e + 1]));
     m.edge_ea[e] = q.ea / m.edge_len[e];
+    m.inv_edge_len[e] = 1.0 / m.edge_len[e];
     m.edge_inertia[e] = q.rho_j * m.edge_len[e];
   }
   const RodPoint tip = ip.at(0.0);
@@ -160,6 +164,7 @@ Workspace make_workspace(const Model& m) {
   w.blood_f.assign(n, 0.0);
   w.blood_dir.assign(n, Vec3::UnitX());
   w.tangent.assign(n, Vec3::UnitX());
+  w.edge_l.assign(n, 0.0);
   w.ref_twist.assign(n, 0.0);
   w.rest_c.assign(n + 1, Vec3::Zero());
   w.bend_w.assign(n + 1, 0.0);

@@ -157,17 +157,19 @@ Joint make_joint(const StepCtx& c, int j) noexcept {
     jt.coef[1] = 1.0 / hi;
     jt.cst = p / c.l0;
     jt.cell = 0.5 * (c.l0 + hi);
+    jt.weight = m.ei[j] / jt.cell;
   } else {
+    // interior: the model's stencil (the same 1/h and EI/cell, computed once)
     const double hm = m.edge_len[j - 1];
     jt.node[0] = j - 1;
-    jt.coef[0] = 1.0 / hm;
+    jt.coef[0] = m.inv_edge_len[j - 1];
     jt.node[1] = j;
-    jt.coef[1] = -1.0 / hm - 1.0 / hi;
+    jt.coef[1] = -m.inv_edge_len[j - 1] - m.inv_edge_len[j];
     jt.node[2] = j + 1;
-    jt.coef[2] = 1.0 / hi;
+    jt.coef[2] = m.inv_edge_len[j];
     jt.cell = 0.5 * (hm + hi);
+    jt.weight = m.joint_weight[j];
   }
-  jt.weight = m.ei[j] / jt.cell;
   jt.edge_in = j - 1;
   jt.edge_out = j;
   return jt;
@@ -209,9 +211,10 @@ inline Vec3 joint_rest_vector(const StepCtx& c, const Joint& jt, int j, const Ve
   return (2.0 * std::sin(0.5 * turn) / nd) * d1;
 }
 
-// unit tangent of the incoming / outgoing side of joint j, from positions x
-inline void joint_tangents(const StepCtx& c, int j, const std::vector<Vec3>& x, Vec3& t_in,
-                           Vec3& t_out) noexcept {
+// unit tangent of the incoming / outgoing side of joint j, from positions x and their unit
+// edge tangents t (w.tangent, which holds them for the positions being used)
+inline void joint_tangents(const StepCtx& c, int j, const std::vector<Vec3>& x,
+                           const std::vector<Vec3>& t, Vec3& t_in, Vec3& t_out) noexcept {
   const Vec3& p = c.m.spec.access.point;
   const Vec3& d = c.m.spec.access.direction;
   if (j < 0) {
@@ -219,10 +222,10 @@ inline void joint_tangents(const StepCtx& c, int j, const std::vector<Vec3>& x, 
     t_out = (x[c.k] - p).normalized();
   } else if (j == c.k) {
     t_in = (x[j] - p).normalized();
-    t_out = (x[j + 1] - x[j]).normalized();
+    t_out = t[j];
   } else {
-    t_in = (x[j] - x[j - 1]).normalized();
-    t_out = (x[j + 1] - x[j]).normalized();
+    t_in = t[j - 1];
+    t_out = t[j];
   }
 }
 
@@ -268,6 +271,7 @@ void place_sheath(StepCtx& c) noexcept {
     const Vec3 dv = c.s.x[e + 1] - c.s.x[e];
     const double l = dv.norm();
     w.tangent[e] = l > 0.0 ? Vec3(dv / l) : d;
+    w.edge_l[e] = l;
   }
 }
 
@@ -456,9 +460,8 @@ void calc_elastic_forces(StepCtx& c) noexcept {
   // [m] this step's insertion times beta/dt: the Rayleigh share of the slide (below)
   const double slide = (c.q - s.input.insertion) * m.spec.stiffness_damping / c.dt;
   for (int e = c.k - 1; e + 1 < n; ++e) {
-    const Vec3 dv = s.x[e + 1] - s.x[e];
-    const double l = dv.norm();
-    const Vec3 fs = m.edge_ea[e] * (l - m.edge_len[e]) * (dv / l);
+    const double l = w.edge_l[e];
+    const Vec3 fs = m.edge_ea[e] * (l - m.edge_len[e]) * w.tangent[e];
     w.f[e] += fs;
     w.f[e + 1] -= fs;
   }
@@ -469,7 +472,7 @@ void calc_elastic_forces(StepCtx& c) noexcept {
     Vec3 rest = Vec3::Zero();
     if (m.shaped) {
       Vec3 t_in, t_out;
-      joint_tangents(c, j, s.x, t_in, t_out);
+      joint_tangents(c, j, s.x, w.tangent, t_in, t_out);
       rest = joint_rest_vector(c, jt, j, t_in, t_out);
     }
     w.rest_c[j + 1] = rest;
@@ -525,9 +528,8 @@ void assemble_system(StepCtx& c) noexcept {
     add_offdiag_block(a, e + 1, e, blk);
   }
   for (int e = c.k - 1; e + 1 < n; ++e) {
-    const Vec3 dv = s.x[e + 1] - s.x[e];
-    const double l = dv.norm();
-    const Vec3 t = dv / l;
+    const double l = w.edge_l[e];
+    const Vec3& t = w.tangent[e];
     const Mat3 tt = t * t.transpose();
     // geometric stiffness only when stretched, so the matrix stays positive definite
     const double ks = m.edge_ea[e];
@@ -704,7 +706,7 @@ void solve_twist(StepCtx& c) noexcept {
       if (j >= n - 1) break;
       const Joint jt = make_joint(c, j);
       Vec3 t_in, t_out;
-      joint_tangents(c, j, s.x, t_in, t_out);
+      joint_tangents(c, j, s.x, w.tangent, t_in, t_out);
       const Vec3 rest = joint_rest_vector(c, jt, j, t_in, t_out);
       if (rest.squaredNorm() == 0.0) continue;
       const Vec3 tb = (t_in + t_out).normalized();

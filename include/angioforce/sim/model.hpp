@@ -59,6 +59,8 @@ struct Model {
   std::vector<double> ei;            ///< [N m^2] bending stiffness at node i
   std::vector<double> rest_turn;     ///< [rad] rest turning angle at node i (toward d1)
   std::vector<double> edge_ea;       ///< [N/m] stretching stiffness EA / l of edge e
+  std::vector<double> inv_edge_len;  ///< [1/m] 1 / edge_len, for the step's curvature stencils
+  std::vector<double> joint_weight;  ///< [N m] EI / cell length of interior node i (bending)
   std::vector<double> edge_inertia;  ///< [kg m^2] polar inertia of edge e
   std::vector<double> node_gj;       ///< [N m] torsional stiffness GJ / l_i between edges i-1, i
 };
@@ -165,7 +167,9 @@ struct Workspace {
   std::vector<Vec3> blood_v;              ///< [m/s] mean blood velocity at each node
   std::vector<double> blood_f;            ///< [N] |F_b| of each node
   std::vector<Vec3> blood_dir;            ///< unit flow direction at each node
-  std::vector<Vec3> tangent;              ///< unit edge tangents at the start of the step
+  std::vector<Vec3> tangent;              ///< unit edge tangents at the start of the step, then
+                                          ///< at its end (from transport_frames)
+  std::vector<double> edge_l;             ///< [m] edge lengths at the start of the step
   std::vector<double> ref_twist;          ///< [rad] reference twist at node i (edges i-1, i)
   std::vector<Vec3> rest_c;               ///< rest curvature vector of node i (world frame)
   std::vector<double> bend_w;             ///< [N m] bending weight EI / l of node i
