@@ -121,8 +121,11 @@ struct TubeLumen::Impl {
     return (static_cast<std::int64_t>(iz) * ny + iy) * nx + ix;
   }
 
-  int best_in_cell(double px, double py, double pz, std::int32_t hint) const noexcept;
+  /// The winning segment at p; `win` receives its evaluation at p where one was made (else
+  /// win.uc is NaN), which fill() then reuses.
+  int best_in_cell(double px, double py, double pz, std::int32_t hint, SegEval& win) const noexcept;
   void fill(int j, const Vec3& p, LumenSample& s) const noexcept;
+  void fill(const SegEval& e, int j, LumenSample& s) const noexcept;
 };
 
 void TubeLumen::Impl::build_segments() {
@@ -346,8 +349,9 @@ void TubeLumen::Impl::build_grid() {
   }
 }
 
-int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
-                                  std::int32_t hint) const noexcept {
+int TubeLumen::Impl::best_in_cell(double px, double py, double pz, std::int32_t hint,
+                                  SegEval& win) const noexcept {
+  win.uc = std::numeric_limits<double>::quiet_NaN();
   const std::int64_t c = cell_of(px, py, pz);
   const Item* first = items.data() + offsets[static_cast<std::size_t>(c)];
   const Item* last = items.data() + offsets[static_cast<std::size_t>(c) + 1];
@@ -356,7 +360,7 @@ int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
   if (!(std::isfinite(px) && std::isfinite(py) && std::isfinite(pz))) return first->seg;
 
   // scan the list in decreasing-bound order; stop where no later entry can reach `best`
-  auto scan = [&](double best, int best_j, int skip) {
+  auto scan = [&](double best, int best_j, int skip, SegEval& best_e) {
     for (const Item* it = first; it != last; ++it) {
       if (static_cast<double>(it->ub) < best) break;
       const int j = it->seg;
@@ -375,31 +379,37 @@ int TubeLumen::Impl::best_in_cell(double px, double py, double pz,
       if (beats(cl, j, best, best_j)) {
         best = cl;
         best_j = j;
+        best_e = e;
       }
     }
     return std::pair<double, int>(best, best_j);
   };
   const double none = -std::numeric_limits<double>::infinity();
-  if (!(hint >= 0 && hint < nseg)) return scan(none, first->seg, -1).second;
+  if (!(hint >= 0 && hint < nseg)) return scan(none, first->seg, -1, win).second;
 
   // the hint (last step's winner) sets the bar, so the scan usually stops at once. An unlisted
   // hint cannot beat the cell's winner where that is > -margin (it was pruned below a listed
   // segment); below that, check that a winning hint is listed, else scan without it
-  const double cl_hint =
-      clearance_of(eval_segment(hot[static_cast<std::size_t>(hint)], px, py, pz));
-  const auto [best, best_j] = scan(cl_hint, hint, hint);
+  win = eval_segment(hot[static_cast<std::size_t>(hint)], px, py, pz);
+  const double cl_hint = clearance_of(win);
+  const auto [best, best_j] = scan(cl_hint, hint, hint, win);
   if (best_j == hint && !(best >= -options.query_margin)) {
     bool listed = false;
     for (const Item* it = first; it != last && !listed; ++it) listed = it->seg == hint;
-    if (!listed) return scan(none, first->seg, -1).second;
+    if (!listed) {
+      win.uc = std::numeric_limits<double>::quiet_NaN();
+      return scan(none, first->seg, -1, win).second;
+    }
   }
   return best_j;
 }
 
 void TubeLumen::Impl::fill(int j, const Vec3& p, LumenSample& s) const noexcept {
-  const SegHot& sh = hot[static_cast<std::size_t>(j)];
+  fill(eval_segment(hot[static_cast<std::size_t>(j)], p.x(), p.y(), p.z()), j, s);
+}
+
+void TubeLumen::Impl::fill(const SegEval& e, int j, LumenSample& s) const noexcept {
   const SegCold& c = cold[static_cast<std::size_t>(j)];
-  const SegEval e = eval_segment(sh, p.x(), p.y(), p.z());
   const double d = std::sqrt(e.d2);
   s.clearance = e.r - d;
   // wall normal: from the point toward the axis (into the lumen); on the axis any orthogonal
@@ -441,8 +451,14 @@ void TubeLumen::query_batch(std::span<const Vec3> points, std::span<LumenSample>
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& p = points[i];
     const std::int32_t hint = i < hints.size() ? hints[i] : -1;
-    const int j = impl_->best_in_cell(p.x(), p.y(), p.z(), hint);
-    impl_->fill(j, p, out[i]);
+    SegEval win{};
+    const int j = impl_->best_in_cell(p.x(), p.y(), p.z(), hint, win);
+    // the winner's evaluation at p is reused where the search made one (same numbers)
+    if (std::isnan(win.uc)) {
+      impl_->fill(j, p, out[i]);
+    } else {
+      impl_->fill(win, j, out[i]);
+    }
     if (i < hints.size()) hints[i] = j;
   }
 }
