@@ -1,8 +1,8 @@
 #pragma once
-// Symmetric positive definite banded linear solver (Cholesky, L L^T, lower band storage).
+// Symmetric positive definite banded linear solver (L D L^T, lower band storage).
 //
 // Written by hand because Eigen has no banded Cholesky and the rod's system (3 DOF per node,
-// bending couples nodes two apart: half-bandwidth 8) is small enough that a 40-line in-place
+// bending couples nodes two apart: half-bandwidth 8) is small enough that a short in-place
 // solver on preallocated storage beats pulling in LAPACK's dpbsv for it; it allocates nothing,
 // which the haptic path requires. Cost: O(n kd^2) to factor, O(n kd) to solve.
 
@@ -12,56 +12,98 @@
 
 namespace af::detail {
 
-/// View of a band matrix: row i holds A(i, j) for j in [i - kd, i] at band[i*(kd+1) + (i-j)].
+/// View of a band matrix, lower band stored by columns (LAPACK's 'L' band layout): column j
+/// holds A(i, j) for i in [j, j + kd] at band[j*(kd+1) + (i-j)], so that the entries the
+/// factorization and both substitutions walk are contiguous. Entries past row n - 1 at the end
+/// of the last columns are storage only.
 struct BandView {
   double* band;
   int n;
   int kd;
-  double& at(int i, int j) const noexcept { return band[i * (kd + 1) + (i - j)]; }
+  double& at(int i, int j) const noexcept {
+    return band[static_cast<std::ptrdiff_t>(j) * (kd + 1) + (i - j)];
+  }
 };
 
-/// Factors the band in place into its Cholesky factor L. Returns false when a pivot is not
-/// positive (matrix not SPD), leaving the band partly overwritten.
-inline bool band_cholesky(const BandView& a) noexcept {
-  // row i of the factor is stored at row_i[i - p] for p in [i - kd, i]: dot products of two rows
-  // run backwards through memory with unit stride
-  const int w = a.kd + 1;
-  for (int i = 0; i < a.n; ++i) {
-    double* row_i = a.band + static_cast<std::ptrdiff_t>(i) * w;
-    const int j0 = std::max(0, i - a.kd);
-    for (int j = j0; j <= i; ++j) {
-      const double* row_j = a.band + static_cast<std::ptrdiff_t>(j) * w;
-      const int p0 = std::max(j0, j - a.kd);
-      double sum = row_i[i - j];
-      for (int p = p0; p < j; ++p) sum -= row_i[i - p] * row_j[j - p];
-      if (i == j) {
-        if (!(sum > 0.0)) return false;
-        row_i[0] = std::sqrt(sum);
-      } else {
-        row_i[i - j] = sum / row_j[0];
+/// Factors the band in place as A = L D L^T (L unit lower triangular, D diagonal; the square-
+/// root-free Cholesky), with 1 / D(j) kept in place of each diagonal entry so that the solve
+/// multiplies instead of dividing. Returns false when a pivot is not positive (matrix not SPD),
+/// leaving the band partly overwritten.
+///
+/// Right-looking (column by column): once column j's pivot is known, its KD entries below are
+/// scaled by it and their outer product is taken off the trailing KD x KD triangle. The work of
+/// one column is independent and vectorizes; what chains the columns is one division and one
+/// multiply-subtract per column, where the row-by-row (left-looking) order chained every entry
+/// of a row on the one before.
+template <int KD>
+inline bool band_ldlt(const BandView& a) noexcept {
+  static_assert(KD >= 1);
+  constexpr int w = KD + 1;
+  const int n = a.n;
+  for (int j = 0; j < n; ++j) {
+    double* col = a.band + static_cast<std::ptrdiff_t>(j) * w;  // col[t] = A(j + t, j)
+    const double piv = col[0];
+    if (!(piv > 0.0)) return false;
+    const double inv = 1.0 / piv;
+    col[0] = inv;
+    const int m = std::min(KD, n - 1 - j);
+    // A(j + t, j + u) -= L(j + t, j) D(j) L(j + u, j) = L(j + t, j) A(j + u, j), at cu[t - u]
+    double a_col[KD];
+    if (m == KD) {
+      for (int t = 1; t <= KD; ++t) {
+        a_col[t - 1] = col[t];
+        col[t] *= inv;
+      }
+      for (int u = 1; u <= KD; ++u) {
+        double* cu = col + u * w;
+        const double au = a_col[u - 1];
+        for (int t = u; t <= KD; ++t) cu[t - u] -= col[t] * au;
+      }
+    } else {
+      for (int t = 1; t <= m; ++t) {
+        a_col[t - 1] = col[t];
+        col[t] *= inv;
+      }
+      for (int u = 1; u <= m; ++u) {
+        double* cu = col + u * w;
+        const double au = a_col[u - 1];
+        for (int t = u; t <= m; ++t) cu[t - u] -= col[t] * au;
       }
     }
   }
   return true;
 }
 
-/// Solves L L^T x = b in place (b becomes x) with the factor from band_cholesky.
-inline void band_solve(const BandView& l, double* b) noexcept {
-  const int w = l.kd + 1;
+/// Solves L D L^T x = b in place (b becomes x) with the factor from band_ldlt<KD>. Both
+/// substitutions run by columns, so that each unknown waits on one multiply-subtract of the
+/// one before it, not on a sum over the band.
+template <int KD>
+inline void band_ldlt_solve(const BandView& l, double* b) noexcept {
+  constexpr int w = KD + 1;
+  const int n = l.n;
   // forward substitution L y = b
-  for (int i = 0; i < l.n; ++i) {
-    const double* row_i = l.band + static_cast<std::ptrdiff_t>(i) * w;
-    double sum = b[i];
-    for (int p = std::max(0, i - l.kd); p < i; ++p) sum -= row_i[i - p] * b[p];
-    b[i] = sum / row_i[0];
+  for (int j = 0; j < n; ++j) {
+    const double* col = l.band + static_cast<std::ptrdiff_t>(j) * w;
+    const double y = b[j];
+    const int m = std::min(KD, n - 1 - j);
+    if (m == KD) {
+      for (int t = 1; t <= KD; ++t) b[j + t] -= col[t] * y;
+    } else {
+      for (int t = 1; t <= m; ++t) b[j + t] -= col[t] * y;
+    }
   }
-  // back substitution L^T x = y
-  for (int i = l.n - 1; i >= 0; --i) {
-    double sum = b[i];
-    const int p1 = std::min(l.n - 1, i + l.kd);
-    for (int p = i + 1; p <= p1; ++p)
-      sum -= l.band[static_cast<std::ptrdiff_t>(p) * w + (p - i)] * b[p];
-    b[i] = sum / l.band[static_cast<std::ptrdiff_t>(i) * w];
+  // back substitution L^T x = D^-1 y: x_j = y_j / D(j) - sum_{p > j} L(p, j) x_p, each sum
+  // taking its terms as the x_p become known (p from the bottom up)
+  for (int j = n - 1; j >= 0; --j) {
+    const double* col = l.band + static_cast<std::ptrdiff_t>(j) * w;
+    double sum = 0.0;
+    const int m = std::min(KD, n - 1 - j);
+    if (m == KD) {
+      for (int t = KD; t >= 1; --t) sum += col[t] * b[j + t];
+    } else {
+      for (int t = m; t >= 1; --t) sum += col[t] * b[j + t];
+    }
+    b[j] = b[j] * col[0] - sum;
   }
 }
 
