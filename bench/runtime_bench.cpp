@@ -1,10 +1,14 @@
 // Runtime benchmarks (docs/runtime.md): end-to-end latency over a pseudo-terminal (motion
-// sample written by the emulator -> force command read by it), and the loop's period error at
-// 1 kHz and 4 kHz on `aortic-arch`, with and without a snapshot reader thread.
-// Each benchmark is one timed session; the numbers are the counters.
+// sample written by the emulator -> force command read by it); the wake-up lateness of
+// clock_nanosleep(TIMER_ABSTIME) for sleeps of 50 us to 1 ms (what a wait policy's spin margin
+// must cover); and the loop's period error at 1 kHz and 4 kHz on `aortic-arch` for each wait
+// policy, pinned or not, with and without a snapshot reader thread.
+// Each benchmark is one timed measurement; the numbers are the counters. A subset:
+//   bench_runtime --benchmark_filter=LoopJitter/rate:1000/reader:0
 #include <benchmark/benchmark.h>
 #include <pthread.h>
 #include <sched.h>
+#include <time.h>
 
 #include <algorithm>
 #include <atomic>
@@ -15,6 +19,7 @@
 #include "angioforce/device/emulator.hpp"
 #include "angioforce/device/link.hpp"
 #include "angioforce/io/scenario.hpp"
+#include "angioforce/runtime/rt_thread.hpp"
 #include "angioforce/runtime/session.hpp"
 
 using namespace af;
@@ -42,6 +47,9 @@ void BM_PtyLatency(benchmark::State& state) {
     auto master = open_pty_master(slave);
     EmulatorOptions eo;
     eo.trajectory = make_constant_speed(0.02, kSeconds);
+    // stop listening 20 ms after the last sample, before the host's 50 ms watchdog would trip
+    // on the end of the motion (a trip counted here is a stall during the motion)
+    eo.tail = 0.02;
     DeviceEmulator emu(std::move(master), eo);
     SessionOptions o;
     o.scenario = "aortic-arch";
@@ -54,17 +62,19 @@ void BM_PtyLatency(benchmark::State& state) {
     sp.sched_priority = 70;
     const bool emu_rt = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
     emu.run();
+    const double trips = static_cast<double>(s.link_stats().watchdog_trips);
+    s.stop();
     sp.sched_priority = 0;
     pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
     state.counters["emulator_rt"] = emu_rt ? 1 : 0;
-    state.counters["watchdog_trips"] = static_cast<double>(s.link_stats().watchdog_trips);
-    s.stop();
+    state.counters["watchdog_trips"] = trips;
     s.wait();
     std::vector<double> lat;
     for (const auto& e : emu.force_log())
       if (e.sample_index >= 0 && std::isfinite(e.latency)) lat.push_back(e.latency);
     state.counters["latency_p50_us"] = quantile(lat, 0.5) * 1e6;
     state.counters["latency_p99_us"] = quantile(lat, 0.99) * 1e6;
+    state.counters["latency_p999_us"] = quantile(lat, 0.999) * 1e6;
     state.counters["latency_max_us"] = quantile(lat, 1.0) * 1e6;
     state.counters["samples"] = static_cast<double>(lat.size());
     const LoopTelemetry t = s.telemetry();
@@ -72,13 +82,57 @@ void BM_PtyLatency(benchmark::State& state) {
   }
 }
 
+// clock_nanosleep(TIMER_ABSTIME) on a grid of `sleep_us`, as the haptic thread sleeps:
+// sched 0 = normal scheduling with the default timer slack, 1 = normal with 1 ns slack,
+// 2 = SCHED_FIFO 80 (slack is not applied to it); pinned to the last CPU when `pin`
+void BM_WakeLatency(benchmark::State& state) {
+  const std::int64_t sleep_ns = state.range(0) * 1000;
+  const int sched = static_cast<int>(state.range(1));
+  const bool pin = state.range(2) != 0;
+  for (auto _ : state) {
+    std::vector<double> late;
+    bool fifo = false;
+    std::thread t([&] {
+      if (pin) (void)pin_current_thread(allowed_cpus().back());
+      if (sched >= 1) (void)set_timer_slack(1);
+      if (sched == 2) fifo = set_fifo_priority(80).empty();
+      const int n = static_cast<int>(std::min<std::int64_t>(20000, 1'000'000'000LL / sleep_ns));
+      late.reserve(static_cast<std::size_t>(n));
+      std::int64_t d = mono_ns();
+      for (int i = 0; i < n; ++i) {
+        d += sleep_ns;
+        const timespec ts{static_cast<time_t>(d / 1000000000LL),
+                          static_cast<long>(d % 1000000000LL)};
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+        }
+        const std::int64_t now = mono_ns();
+        late.push_back(1e-9 * static_cast<double>(now - d));
+        if (now - d > sleep_ns) d = now;  // a stall: re-anchor, as the loop does
+      }
+    });
+    t.join();
+    state.counters["late_p50_us"] = quantile(late, 0.5) * 1e6;
+    state.counters["late_p99_us"] = quantile(late, 0.99) * 1e6;
+    state.counters["late_p999_us"] = quantile(late, 0.999) * 1e6;
+    state.counters["late_max_us"] = quantile(late, 1.0) * 1e6;
+    state.counters["samples"] = static_cast<double>(late.size());
+    state.counters["rt"] = fifo ? 1 : 0;
+  }
+}
+
+// policy: 0 sleep, 1 sleep-spin (100 us), 2 spin, 3 adaptive (from 100 us); pin: the haptic
+// thread on the last CPU, the process's other threads off it
 void BM_LoopJitter(benchmark::State& state) {
   const double rate = static_cast<double>(state.range(0));
   const bool reader = state.range(1) != 0;
+  const auto policy = static_cast<WaitPolicy>(state.range(2));
+  const bool pin = state.range(3) != 0;
   for (auto _ : state) {
     SessionOptions o;
     o.scenario = "aortic-arch";
     o.rate = rate;
+    o.wait_policy = policy;
+    if (pin) o.haptic_cpu = allowed_cpus().back();
     o.trajectory = arch_trajectory(kSeconds);
     o.duration = kSeconds;
     HapticSession s(o);
@@ -111,18 +165,48 @@ void BM_LoopJitter(benchmark::State& state) {
     state.counters["ticks"] = static_cast<double>(t.ticks);
     state.counters["rt"] = s.realtime_granted() ? 1 : 0;
     state.counters["reads"] = static_cast<double>(reads.load());
+    state.counters["wake_late_p999_us"] = t.wake_late_p999 * 1e6;
+    state.counters["wake_late_max_us"] = t.wake_late_max * 1e6;
+    state.counters["spin_margin_us"] = t.spin_margin * 1e6;
+    state.counters["pinned"] = s.pinned() ? 1 : 0;
+    state.counters["mlock"] = s.memory_locked() ? 1 : 0;
   }
 }
 
 }  // namespace
 
 BENCHMARK(BM_PtyLatency)->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_WakeLatency)
+    ->ArgNames({"sleep_us", "sched", "pin"})
+    ->Args({50, 2, 0})
+    ->Args({100, 2, 0})
+    ->Args({150, 2, 0})
+    ->Args({200, 2, 0})
+    ->Args({300, 2, 0})
+    ->Args({500, 2, 0})
+    ->Args({900, 2, 0})
+    ->Args({1000, 2, 0})
+    ->Args({900, 2, 1})
+    ->Args({900, 0, 0})
+    ->Args({900, 1, 0})
+    ->Args({200, 0, 0})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_LoopJitter)
-    ->ArgNames({"rate", "reader"})
-    ->Args({1000, 0})
-    ->Args({1000, 1})
-    ->Args({4000, 0})
-    ->Args({4000, 1})
+    ->ArgNames({"rate", "reader", "policy", "pin"})
+    ->Args({1000, 0, 1, 0})
+    ->Args({1000, 1, 1, 0})
+    ->Args({4000, 0, 1, 0})
+    ->Args({4000, 1, 1, 0})
+    ->Args({1000, 0, 0, 0})
+    ->Args({1000, 0, 3, 0})
+    ->Args({1000, 1, 3, 0})
+    ->Args({1000, 0, 1, 1})
+    ->Args({1000, 1, 1, 1})
+    ->Args({1000, 0, 3, 1})
+    ->Args({1000, 1, 3, 1})
+    ->Args({1000, 0, 2, 1})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -2,6 +2,7 @@
 // when built in, the training view. docs/runtime.md.
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -43,6 +44,11 @@ struct RunArgs {
   double force_slew = 200.0;
   double key_speed = 0.020;
   bool no_realtime = false;
+  std::string wait = "sleep-spin";
+  double spin_margin_us = 100.0;
+  int cpu = -1;
+  bool no_mlock = false;
+  double warmup = 0.0;
   bool paused = false;
 #ifdef AF_RUN_HAS_WEB_UI
   WebUiOptions web;
@@ -68,6 +74,22 @@ void check_run_options(const RunArgs& a) {
   check_option("--duration", a.duration, 0.0, false, 1e6, "s");
   check_option("--force-threshold", a.force_threshold, 0.0, false, 1e3, "N");
   check_option("--key-speed", a.key_speed, 0.0, false, 1.0, "m/s");
+  check_option("--warmup", a.warmup, 0.0, false, 1e6, "s");
+  check_option("--spin-margin-us", a.spin_margin_us, 0.0, false, 10000.0, "us");
+  if (!parse_wait_policy(a.wait))
+    throw std::invalid_argument("--wait '" + a.wait +
+                                "': must be sleep, sleep-spin, spin or adaptive");
+  if (a.cpu != -1) {
+    const std::vector<int> cpus = allowed_cpus();
+    if (std::find(cpus.begin(), cpus.end(), a.cpu) == cpus.end())
+      throw std::invalid_argument("--cpu " + std::to_string(a.cpu) +
+                                  ": must be -1 (not pinned) or a CPU this process may use (" +
+                                  format_cpu_list(cpus) + ")");
+    if (cpus.size() < 2)
+      throw std::invalid_argument("--cpu " + std::to_string(a.cpu) +
+                                  ": the only CPU this process may use (" + format_cpu_list(cpus) +
+                                  "); the other threads could not be kept off it");
+  }
 }
 
 void run_command(RunArgs& a) {
@@ -81,6 +103,11 @@ void run_command(RunArgs& a) {
   o.record_path = a.record;
   o.force_threshold = a.force_threshold;
   o.realtime = !a.no_realtime;
+  o.wait_policy = *parse_wait_policy(a.wait);
+  o.spin_before_deadline = a.spin_margin_us * 1e-6;
+  o.haptic_cpu = a.cpu;
+  o.lock_memory = !a.no_mlock;
+  o.telemetry_warmup = a.warmup;
   o.start_paused = a.paused;
   o.key_speed = a.key_speed;
   o.safety.max_force = a.max_force;
@@ -173,7 +200,7 @@ void run_command(RunArgs& a) {
   // the session report
   const LoopTelemetry t = session.telemetry();
   spdlog::info("loop: {}", format_telemetry(t));
-  spdlog::info("real-time priority: {}", session.realtime_granted() ? "granted" : "not granted");
+  spdlog::info("real time: {}", session.realtime_summary());
   if (o.device != "virtual") {
     const LinkStats l = session.link_stats();
     spdlog::info(
@@ -238,6 +265,25 @@ void register_run(CLI::App& app) {
   cmd->add_option("--key-speed", a->key_speed, "virtual device push/pull speed [m/s]")
       ->capture_default_str();
   cmd->add_flag("--no-realtime", a->no_realtime, "do not ask for SCHED_FIFO");
+  cmd->add_option("--wait", a->wait,
+                  "how the haptic thread waits for each tick (virtual device): sleep | sleep-spin "
+                  "(sleep, then spin the last --spin-margin-us) | spin (whole period; only for a "
+                  "core nothing else runs on) | adaptive (the margin follows the measured "
+                  "wake-up lateness); docs/runtime.md \"Real time\"")
+      ->capture_default_str();
+  cmd->add_option("--spin-margin-us", a->spin_margin_us,
+                  "spin margin of sleep-spin, smallest margin of adaptive [us], [0, 10000]; at "
+                  "most a quarter of the period (half: adaptive) is spun")
+      ->capture_default_str();
+  cmd->add_option("--cpu", a->cpu,
+                  "pin the haptic thread to this CPU and keep the process's other threads off "
+                  "it (-1: not pinned)")
+      ->capture_default_str();
+  cmd->add_flag("--no-mlock", a->no_mlock, "do not lock the process's memory (mlockall)");
+  cmd->add_option("--warmup", a->warmup,
+                  "the loop report leaves out the first this many seconds (a view's page "
+                  "loading) [s]")
+      ->capture_default_str();
   cmd->add_flag("--paused", a->paused, "start paused (the view's start button runs it)");
   cmd->callback([a] { run_command(*a); });
 }

@@ -22,17 +22,12 @@
 #include "angioforce/output/output_file.hpp"
 #include "angioforce/runtime/lockfree.hpp"
 #include "angioforce/runtime/recording.hpp"
+#include "angioforce/runtime/rt_thread.hpp"
 #include "angioforce/runtime/telemetry.hpp"
 #include "scene.hpp"
 
 namespace af {
 namespace {
-
-std::int64_t mono_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 timespec to_timespec(std::int64_t ns) noexcept {
   timespec ts;
@@ -73,7 +68,13 @@ nlohmann::json telemetry_to_json(const LoopTelemetry& t) {
        {{"p50", t.compute_p50},
         {"p99", t.compute_p99},
         {"p999", t.compute_p999},
-        {"max", t.compute_max}}}};
+        {"max", t.compute_max}}},
+      {"wake_late_s",
+       {{"p50", t.wake_late_p50},
+        {"p99", t.wake_late_p99},
+        {"p999", t.wake_late_p999},
+        {"max", t.wake_late_max}}},
+      {"spin_margin_s", t.spin_margin}};
 }
 
 }  // namespace
@@ -115,6 +116,9 @@ struct HapticSession::Impl {
 
   std::atomic<bool> stop_flag{false}, haptic_done{false}, joined{false}, started{false};
   std::atomic<bool> rt_granted{false};
+  std::atomic<bool> pinned{false};
+  bool memory_locked = false, unlock_memory_at_end = false;
+  std::unique_ptr<CpuFence> fence;  // the other threads off opt.haptic_cpu while running
   std::thread haptic, builder, recorder;
   std::mutex join_mutex;
 
@@ -143,6 +147,7 @@ struct HapticSession::Impl {
     scene_records.emplace_back(gen, std::move(json));
   }
 
+  void setup_haptic_thread() noexcept;
   void haptic_main() noexcept;
   void builder_main();
   void recorder_main();
@@ -152,27 +157,46 @@ struct HapticSession::Impl {
 // ---------------------------------------------------------------------------------------------
 // the haptic thread
 
-void HapticSession::Impl::haptic_main() noexcept {
-  // real-time priority when the system allows it (before the hook: this may log)
-  {
-    sched_param sp{};
-    sp.sched_priority = std::min(80, sched_get_priority_max(SCHED_FIFO));
-    if (opt.realtime) {
-      const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-      rt_granted.store(rc == 0);
-      if (rc != 0)
-        log(LogLevel::kWarning, std::string("real-time priority (SCHED_FIFO) refused: ") +
-                                    std::strerror(rc) +
-                                    "; the haptic loop runs with normal scheduling (grant "
-                                    "CAP_SYS_NICE or an rtprio limit for better timing)");
-    }
+// pinning, SCHED_FIFO, timer slack and a prefaulted stack, before the first tick (this may
+// allocate and log; the haptic path after it does neither)
+void HapticSession::Impl::setup_haptic_thread() noexcept {
+  if (opt.haptic_cpu >= 0) {
+    const std::string p = pin_current_thread(opt.haptic_cpu);
+    pinned.store(p.empty());
+    if (!p.empty()) log(LogLevel::kWarning, p + "; the haptic thread runs unpinned");
   }
+  if (opt.realtime) {
+    const std::string p = set_fifo_priority(80);
+    rt_granted.store(p.empty());
+    if (!p.empty())
+      log(LogLevel::kWarning, "real-time priority (SCHED_FIFO) refused: " + p +
+                                  "; the haptic loop runs with normal scheduling (grant "
+                                  "CAP_SYS_NICE or an rtprio limit for better timing)");
+  }
+  // the default 50 us slack of a normal thread would land in every sleep (SCHED_FIFO has none)
+  (void)set_timer_slack(1);
+  prefault_stack(256 * 1024);
+  if (opt.wait_policy == WaitPolicy::kSpin && !device_mode && rt_granted.load()) {
+    const std::optional<long> rt = rt_runtime_us();
+    if (!rt || *rt != -1)
+      log(LogLevel::kWarning,
+          "wait policy spin at SCHED_FIFO with RT throttling on (kernel.sched_rt_runtime_us = " +
+              (rt ? std::to_string(*rt) : std::string("?")) +
+              "): the kernel stops this thread for about 50 ms each second while another task "
+              "wants its CPU; use spin only on a core nothing else runs on, else sleep-spin or "
+              "adaptive");
+  }
+}
+
+void HapticSession::Impl::haptic_main() noexcept {
+  setup_haptic_thread();  // (before the hook: this may log)
   if (opt.haptic_thread_hook) opt.haptic_thread_hook(true);
 
   const double dt = 1.0 / opt.rate;
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / opt.rate));
-  const std::int64_t spin_ns = std::clamp<std::int64_t>(
-      static_cast<std::int64_t>(std::llround(opt.spin_before_deadline * 1e9)), 0, period_ns / 4);
+  DeadlineWaiter waiter(opt.wait_policy,
+                        static_cast<std::int64_t>(std::llround(opt.spin_before_deadline * 1e9)),
+                        period_ns);
   const std::uint64_t max_ticks =
       opt.duration > 0 && !device_mode
           ? static_cast<std::uint64_t>(std::llround(opt.duration * opt.rate))
@@ -181,6 +205,8 @@ void HapticSession::Impl::haptic_main() noexcept {
   std::int64_t deadline = t_start;
   std::int64_t last_tick = -1;
   std::uint64_t tick = 0;
+  const auto warmup_ticks =
+      static_cast<std::uint64_t>(std::llround(opt.telemetry_warmup * opt.rate));
 
   detail::Scene* cur = first_scene.get();
   RunState run = opt.start_paused ? RunState::kPaused : RunState::kRunning;
@@ -367,6 +393,11 @@ void HapticSession::Impl::haptic_main() noexcept {
   };
 
   while (!stop_flag.load(std::memory_order_relaxed)) {
+    if (warmup_ticks > 0 && tick == warmup_ticks && last_tick >= 0) {
+      // statistics from here on; the next period is not measured (this took ~100 us of it)
+      stats.restart_timing();
+      last_tick = -1;
+    }
     // wait for the deadline (or, with a device, for bytes from it)
     if (device_mode) {
       const std::int64_t left = deadline - mono_ns();
@@ -376,13 +407,11 @@ void HapticSession::Impl::haptic_main() noexcept {
         ppoll(&p, p.fd >= 0 ? 1 : 0, &ts, nullptr);
       }
     } else {
-      // sleep to shortly before the deadline, then spin the rest: the wake-up latency of the
-      // timer lands in the spin instead of in the period
-      const timespec ts = to_timespec(deadline - spin_ns);
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
-      while (mono_ns() < deadline && !stop_flag.load(std::memory_order_relaxed)) {
-      }
+      // the wait policy (rt_thread.hpp): with a spin margin, the timer's wake-up latency lands
+      // in the spin instead of in the period
+      const std::int64_t late = waiter.wait_until(deadline, stop_flag);
+      if (late >= 0) stats.wake_late.add(1e-9 * static_cast<double>(late));
+      stats.spin_margin_ns.store(waiter.margin_ns(), std::memory_order_relaxed);
     }
     const std::int64_t now = mono_ns();
     const bool grid = now >= deadline;
@@ -593,6 +622,7 @@ std::string session_options_problem(const SessionOptions& o) {
       {"key_speed", o.key_speed, 0.0, false, 1.0, "m/s"},
       {"key_rotation_speed", o.key_rotation_speed, 0.0, false, 100.0, "rad/s"},
       {"spin_before_deadline", o.spin_before_deadline, 0.0, false, 0.01, "s"},
+      {"telemetry_warmup", o.telemetry_warmup, 0.0, false, 1e6, "s"},
       {"watchdog", o.watchdog, 0.002, false, 2.0, "s"},
       {"max_input_speed", o.max_input_speed, 0.0, true, 10.0, "m/s"},
       {"max_input_rotation_speed", o.max_input_rotation_speed, 0.0, true, 1000.0, "rad/s"},
@@ -605,6 +635,31 @@ std::string session_options_problem(const SessionOptions& o) {
     std::snprintf(b, sizeof b, "session option %s = %g %s must be a finite number in %c%g, %g]",
                   r.name, r.value, r.unit, r.lo_open ? '(' : '[', r.lo, r.hi);
     return b;
+  }
+  const int wp = static_cast<int>(o.wait_policy);
+  if (wp < 0 || wp > static_cast<int>(WaitPolicy::kAdaptive)) {
+    std::snprintf(b, sizeof b,
+                  "session option wait_policy = %d must be sleep, sleep-spin, spin or adaptive",
+                  wp);
+    return b;
+  }
+  if (o.haptic_cpu != -1) {
+    const std::vector<int> cpus = allowed_cpus();
+    const std::string list = format_cpu_list(cpus);
+    if (std::find(cpus.begin(), cpus.end(), o.haptic_cpu) == cpus.end()) {
+      std::snprintf(b, sizeof b,
+                    "session option haptic_cpu = %d must be -1 (not pinned) or a CPU this "
+                    "process may use (%s)",
+                    o.haptic_cpu, list.c_str());
+      return b;
+    }
+    if (cpus.size() < 2) {
+      std::snprintf(b, sizeof b,
+                    "session option haptic_cpu = %d is the only CPU this process may use (%s): "
+                    "the other threads could not be kept off it",
+                    o.haptic_cpu, list.c_str());
+      return b;
+    }
   }
   // the watchdog must outlast a couple of samples
   if (o.device != "virtual" && o.watchdog < 2.0 / o.rate) {
@@ -690,6 +745,23 @@ HapticSession::~HapticSession() {
 void HapticSession::start() {
   Impl& s = *impl_;
   if (s.started.exchange(true)) throw std::logic_error("HapticSession::start called twice");
+  // process-wide real-time set-up: locked memory, the other threads off the haptic CPU (the
+  // threads started here and later by this thread inherit that)
+  if (s.opt.realtime && s.opt.lock_memory) {
+    const bool had = process_memory_locked();
+    const std::string p = lock_process_memory();
+    s.memory_locked = p.empty();
+    s.unlock_memory_at_end = p.empty() && !had;
+    if (!p.empty())
+      s.log(LogLevel::kWarning,
+            p + "; the process's memory is not locked (grant CAP_IPC_LOCK or raise the memlock "
+                "limit)");
+  }
+  if (s.opt.haptic_cpu >= 0) {
+    s.fence = std::make_unique<CpuFence>(s.opt.haptic_cpu);
+    if (!s.fence->problem().empty())
+      s.log(LogLevel::kWarning, s.fence->problem() + "; the other threads are not kept off it");
+  }
   s.builder = std::thread([&s] { s.builder_main(); });
   if (s.writer) s.recorder = std::thread([&s] { s.recorder_main(); });
   s.haptic = std::thread([&s] { s.haptic_main(); });
@@ -719,6 +791,8 @@ void HapticSession::wait() {
   if (s.builder.joinable()) s.builder.join();
   if (s.recorder.joinable()) s.recorder.join();
   s.joined.store(true);
+  s.fence.reset();  // the threads' CPUs as before
+  if (s.unlock_memory_at_end) unlock_process_memory();
   // the end of the recording: metrics, telemetry, end marker; plus a sidecar JSON
   if (s.writer) {
     nlohmann::json m;
@@ -772,19 +846,41 @@ std::uint64_t HapticSession::records_written() const noexcept {
   return impl_->records_written.load();
 }
 bool HapticSession::realtime_granted() const noexcept { return impl_->rt_granted.load(); }
+bool HapticSession::memory_locked() const noexcept { return impl_->memory_locked; }
+bool HapticSession::pinned() const noexcept { return impl_->pinned.load(); }
+
+std::string HapticSession::realtime_summary() const {
+  const Impl& s = *impl_;
+  std::string out = std::string("SCHED_FIFO ") + (s.rt_granted.load() ? "granted" : "not granted");
+  out += s.memory_locked ? ", memory locked" : ", memory not locked";
+  if (s.opt.haptic_cpu >= 0) {
+    out += s.pinned.load() ? ", haptic thread on CPU " + std::to_string(s.opt.haptic_cpu)
+                           : ", haptic thread not pinned";
+    if (s.fence && s.fence->active()) out += " (the process's other threads kept off it)";
+  }
+  if (!s.device_mode) {
+    out += std::string(", wait ") + wait_policy_name(s.opt.wait_policy);
+    if (s.opt.wait_policy == WaitPolicy::kSleepSpin || s.opt.wait_policy == WaitPolicy::kAdaptive)
+      out += " (margin " + std::to_string(std::llround(s.opt.spin_before_deadline * 1e6)) + " us" +
+             (s.opt.wait_policy == WaitPolicy::kAdaptive ? " at least)" : ")");
+  }
+  return out;
+}
 const SessionOptions& HapticSession::options() const noexcept { return impl_->opt; }
 
 std::string format_telemetry(const LoopTelemetry& t) {
-  char b[512];
+  char b[768];
   std::snprintf(b, sizeof b,
                 "ticks %llu, overruns %llu; period p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max "
                 "%.1f us; |period error| p99.9 %.1f us; compute p50 %.1f us, p99 %.1f us, p99.9 "
-                "%.1f us, max %.1f us",
+                "%.1f us, max %.1f us; wake-up lateness p50 %.1f us, p99.9 %.1f us, max %.1f us; "
+                "spin margin %.1f us",
                 static_cast<unsigned long long>(t.ticks),
                 static_cast<unsigned long long>(t.overruns), t.period_p50 * 1e6, t.period_p99 * 1e6,
                 t.period_p999 * 1e6, t.period_max * 1e6, t.period_error_p999 * 1e6,
-                t.compute_p50 * 1e6, t.compute_p99 * 1e6, t.compute_p999 * 1e6,
-                t.compute_max * 1e6);
+                t.compute_p50 * 1e6, t.compute_p99 * 1e6, t.compute_p999 * 1e6, t.compute_max * 1e6,
+                t.wake_late_p50 * 1e6, t.wake_late_p999 * 1e6, t.wake_late_max * 1e6,
+                t.spin_margin * 1e6);
   return b;
 }
 

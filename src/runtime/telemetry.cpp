@@ -36,6 +36,14 @@ void TimeHistogram::clear() noexcept {
   max_.store(0.0, std::memory_order_relaxed);
 }
 
+void LoopStats::restart_timing() noexcept {
+  period.clear();
+  compute.clear();
+  period_error.clear();
+  wake_late.clear();
+  overruns.store(0, std::memory_order_relaxed);
+}
+
 void LoopStats::summarize(LoopTelemetry& out) const noexcept {
   out.period_p50 = period.quantile(0.5);
   out.period_p99 = period.quantile(0.99);
@@ -51,6 +59,12 @@ void LoopStats::summarize(LoopTelemetry& out) const noexcept {
   out.ticks = ticks.load(std::memory_order_relaxed);
   out.overruns = overruns.load(std::memory_order_relaxed);
   out.nominal_period = nominal_period;
+  out.periods = period.count();
+  out.wake_late_p50 = wake_late.quantile(0.5);
+  out.wake_late_p99 = wake_late.quantile(0.99);
+  out.wake_late_p999 = wake_late.quantile(0.999);
+  out.wake_late_max = wake_late.max();
+  out.spin_margin = 1e-9 * static_cast<double>(spin_margin_ns.load(std::memory_order_relaxed));
 }
 
 }  // namespace af

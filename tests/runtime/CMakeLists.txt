@@ -1,5 +1,6 @@
 af_test(runtime_lockfree_test SOURCES lockfree_test.cpp DEPS af_runtime TIMEOUT 60)
 af_test(runtime_safety_test SOURCES safety_test.cpp telemetry_test.cpp DEPS af_runtime TIMEOUT 60)
+af_test(runtime_rt_thread_test SOURCES rt_thread_test.cpp DEPS af_runtime TIMEOUT 60)
 af_test(runtime_session_test SOURCES session_test.cpp DEPS af_runtime af_io af_sim TIMEOUT 120)
 af_test(runtime_device_session_test SOURCES device_session_test.cpp DEPS af_runtime af_device
         af_io af_sim TIMEOUT 180)

@@ -52,6 +52,46 @@ TEST_F(RunCli, RefusesEverySafetyOptionOutsideItsRangeWithOneLine) {
   }
 }
 
+TEST_F(RunCli, RefusesEveryTimingOptionOutsideItsRangeWithOneLine) {
+  const std::string base = "--device virtual --no-ui --scenario bend --duration 0.1 ";
+  struct Case {
+    const char* args;
+    const char* message;
+  };
+  for (const Case& c :
+       {Case{"--wait busy", "--wait 'busy': must be sleep, sleep-spin, spin or adaptive"},
+        Case{"--wait ''", "--wait '': must be"}, Case{"--spin-margin-us nan", "--spin-margin-us"},
+        Case{"--spin-margin-us -1", "--spin-margin-us -1"},
+        Case{"--spin-margin-us 20000", "--spin-margin-us 20000"},
+        Case{"--cpu 1023", "--cpu 1023: must be -1 (not pinned) or a CPU this process may use"},
+        Case{"--cpu -3", "--cpu -3"}, Case{"--warmup -1", "--warmup -1"},
+        Case{"--warmup nan", "--warmup nan"}}) {
+    SCOPED_TRACE(c.args);
+    EXPECT_EQ(run(base + c.args), 1);
+    EXPECT_EQ(err_.rfind("angioforce: error: ", 0), 0u) << err_;
+    EXPECT_NE(err_.find(c.message), std::string::npos) << err_;
+    EXPECT_EQ(std::count(err_.begin(), err_.end(), '\n'), 1) << err_;
+  }
+}
+
+TEST_F(RunCli, APinnedAdaptiveRunReportsHowItRan) {
+  const unsigned n = std::thread::hardware_concurrency();
+  if (n < 2) GTEST_SKIP() << "needs two CPUs";
+  // the last CPU, if this process may use it (cpusets); the run refuses others with one line
+  const int cpu = static_cast<int>(n) - 1;
+  const int rc =
+      run("--device virtual --no-ui --no-realtime --scenario bend --set "
+          "instrument.n_nodes=40 --duration 0.3 --wait adaptive --spin-margin-us 50 "
+          "--cpu " +
+          std::to_string(cpu));
+  if (rc == 1 && err_.find("--cpu") != std::string::npos) GTEST_SKIP() << err_;
+  ASSERT_EQ(rc, 0) << err_;
+  const std::string all = out_ + err_;
+  EXPECT_NE(all.find("haptic thread on CPU " + std::to_string(cpu)), std::string::npos) << all;
+  EXPECT_NE(all.find("wait adaptive (margin 50 us at least)"), std::string::npos) << all;
+  EXPECT_NE(all.find("wake-up lateness p50"), std::string::npos) << all;
+}
+
 TEST_F(RunCli, TheDevicesDeclaredLimitBindsWithTheWidestOptions) {
   std::string slave;
   auto master = open_pty_master(slave);

@@ -3,7 +3,9 @@
 #include "angioforce/runtime/session.hpp"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -171,6 +173,103 @@ TEST(HapticLoop, TickAllocatesNothing) {
   EXPECT_EQ(g_haptic_allocations.load(), 0u);
 }
 
+TEST(HapticLoop, EveryWaitPolicyRunsEveryTickWithoutAllocating) {
+  // 300 ticks at 1 kHz per policy; the wake-up lateness is measured whenever the wait slept
+  for (WaitPolicy p :
+       {WaitPolicy::kSleep, WaitPolicy::kSleepSpin, WaitPolicy::kSpin, WaitPolicy::kAdaptive}) {
+    SCOPED_TRACE(wait_policy_name(p));
+    SessionOptions o = aft::base_options();
+    o.trajectory = make_constant_speed(0.03, 0.3);
+    o.duration = 0.3;
+    o.wait_policy = p;
+    o.haptic_thread_hook = [](bool entering) { t_count_allocations = entering; };
+    g_haptic_allocations = 0;
+    HapticSession s(o);
+    s.start();
+    ASSERT_TRUE(s.wait_for(20.0));
+    const LoopTelemetry t = s.telemetry();
+    EXPECT_EQ(t.ticks, 300u);
+    EXPECT_EQ(g_haptic_allocations.load(), 0u);
+    if (p == WaitPolicy::kSpin) {
+      EXPECT_EQ(t.wake_late_max, 0.0);  // never slept
+    } else {
+      EXPECT_GT(t.wake_late_p50, 0.0);  // every sleep wakes after its target
+    }
+    if (p == WaitPolicy::kSleepSpin) {
+      EXPECT_DOUBLE_EQ(t.spin_margin, 100e-6);
+    }
+    if (p == WaitPolicy::kAdaptive) {
+      EXPECT_GE(t.spin_margin, 100e-6);
+    }
+  }
+}
+
+TEST(HapticLoop, APinnedSessionKeepsItsOtherThreadsOffTheHapticCpu) {
+  const std::vector<int> before = allowed_cpus();
+  if (before.size() < 2) GTEST_SKIP() << "needs two CPUs, has " << format_cpu_list(before);
+  const int cpu = before.back();
+  static std::vector<int> haptic_cpus;  // seen by the haptic thread at its first tick
+  haptic_cpus.clear();
+  SessionOptions o = aft::base_options();
+  o.trajectory = make_constant_speed(0.03, 0.5);
+  o.duration = 0.5;
+  o.haptic_cpu = cpu;
+  o.haptic_thread_hook = [](bool entering) {
+    if (entering) haptic_cpus = allowed_cpus();
+  };
+  HapticSession s(o);
+  s.start();
+  const std::vector<int> during = allowed_cpus();  // this thread, while the session runs
+  bool web_like_thread_on_it = true;               // a thread started now (as the web server's is)
+  std::thread([&] {
+    const auto c = allowed_cpus();
+    web_like_thread_on_it = std::find(c.begin(), c.end(), cpu) != c.end();
+  }).join();
+  ASSERT_TRUE(s.wait_for(20.0));
+  EXPECT_TRUE(s.pinned());
+  EXPECT_EQ(haptic_cpus, std::vector<int>{cpu});
+  EXPECT_EQ(std::find(during.begin(), during.end(), cpu), during.end());
+  EXPECT_FALSE(web_like_thread_on_it);
+  EXPECT_EQ(allowed_cpus(), before);  // given back at wait()
+  EXPECT_NE(s.realtime_summary().find("on CPU " + std::to_string(cpu)), std::string::npos)
+      << s.realtime_summary();
+}
+
+TEST(HapticLoop, TheWaitPolicyAndTheHapticCpuAreCheckedNamingTheField) {
+  SessionOptions o = aft::base_options();
+  o.haptic_cpu = CPU_SETSIZE - 1;
+  std::string why = session_options_problem(o);
+  EXPECT_NE(why.find("haptic_cpu = 1023"), std::string::npos) << why;
+  EXPECT_EQ(why.find('\n'), std::string::npos);
+  EXPECT_THROW(HapticSession{o}, std::invalid_argument);
+  o.haptic_cpu = -2;
+  why = session_options_problem(o);
+  EXPECT_NE(why.find("haptic_cpu = -2"), std::string::npos) << why;
+  o = aft::base_options();
+  o.wait_policy = static_cast<WaitPolicy>(9);
+  why = session_options_problem(o);
+  EXPECT_NE(why.find("wait_policy = 9"), std::string::npos) << why;
+  EXPECT_THROW(HapticSession{o}, std::invalid_argument);
+}
+
+TEST(HapticLoop, TheWarmUpIsLeftOutOfTheTimingStatistics) {
+  // 500 ticks at 1 kHz: without a warm-up 499 periods are measured; with 0.2 s, the 300 ticks
+  // after it less the first one (the restart's own)
+  for (const double warmup : {0.0, 0.2}) {
+    SCOPED_TRACE(warmup);
+    SessionOptions o = aft::base_options();
+    o.trajectory = make_constant_speed(0.03, 0.5);
+    o.duration = 0.5;
+    o.telemetry_warmup = warmup;
+    HapticSession s(o);
+    s.start();
+    ASSERT_TRUE(s.wait_for(20.0));
+    const LoopTelemetry t = s.telemetry();
+    EXPECT_EQ(t.ticks, 500u);
+    EXPECT_EQ(t.periods, warmup > 0 ? 299u : 499u);
+  }
+}
+
 TEST(HapticLoop, RejectsBadOptionsWithAMessage) {
   SessionOptions o = aft::base_options();
   o.rate = 0;
@@ -202,6 +301,9 @@ TEST(HapticLoop, EveryNumericOptionIsCheckedNamingTheField) {
       {"spin_before_deadline",
        [](SessionOptions& o, double v) { o.spin_before_deadline = v; },
        {nan, -1e-6, 1.0}},
+      {"telemetry_warmup",
+       [](SessionOptions& o, double v) { o.telemetry_warmup = v; },
+       {nan, -1.0, inf}},
       {"watchdog", [](SessionOptions& o, double v) { o.watchdog = v; }, {nan, 0.0, -1.0, 100.0}},
       {"max_input_speed",
        [](SessionOptions& o, double v) { o.max_input_speed = v; },

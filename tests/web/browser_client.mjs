@@ -18,8 +18,19 @@ const context = await chromium.launchPersistentContext(dir, {
 const page = context.pages()[0] ?? (await context.newPage());
 await page.goto(url);
 await page.waitForFunction(() => window.__af && window.__af.stateFrames > 0, null, { timeout: 20000 }).catch(() => {});
+const read = () => page.evaluate(() => ({ frames: window.__af?.stateFrames ?? 0, renders: window.__af?.renders ?? 0,
+  fps: window.__af?.renderFps ?? 0, timing: window.__af?.timing ?? {}, now: performance.now() })).catch(() => null);
+const a = await read();
 await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
-const frames = await page.evaluate(() => window.__af?.stateFrames ?? 0).catch(() => 0);
+const b = await read();
+const frames = b?.frames ?? 0;
 console.log(`browser_client: ${frames} state frames received`);
+if (a && b) {
+  // what the page did while it was connected: renders per second against the asked rate, and
+  // its worst render times [ms]
+  const s = (b.now - a.now) / 1000;
+  console.log(`browser_client: ${((b.renders - a.renders) / s).toFixed(1)} renders/s (fps=${b.fps}), ` +
+    `${((b.frames - a.frames) / s).toFixed(1)} state frames/s, worst ms ${JSON.stringify(b.timing)}`);
+}
 await context.close();
 fs.rmSync(dir, { recursive: true, force: true });

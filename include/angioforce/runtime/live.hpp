@@ -34,6 +34,12 @@ struct LoopTelemetry {
   /// |period - nominal period| percentiles [s] (added by the runtime; jitter of the loop)
   double period_error_p99 = 0, period_error_p999 = 0, period_error_max = 0;
   double nominal_period = 0;  ///< [s] 1 / rate
+  /// how late the haptic thread's sleep woke after its target [s] (the timer's wake-up
+  /// latency, which the wait policy's spin margin must cover; docs/runtime.md "Real time")
+  double wake_late_p50 = 0, wake_late_p99 = 0, wake_late_p999 = 0, wake_late_max = 0;
+  double spin_margin = 0;  ///< [s] the wait's spin margin at the summary (adaptive moves it)
+  /// periods in the period statistics: ticks - 1, or those after the warm-up less one
+  std::uint64_t periods = 0;
 };
 
 /// State of the session at one tick; trivially copyable, fixed size.

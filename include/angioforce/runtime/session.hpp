@@ -20,6 +20,7 @@
 
 #include "angioforce/fusion/fusion.hpp"
 #include "angioforce/runtime/live.hpp"
+#include "angioforce/runtime/rt_thread.hpp"
 #include "angioforce/runtime/safety.hpp"
 #include "angioforce/sim/trajectory.hpp"
 
@@ -62,10 +63,26 @@ struct SessionOptions {
   /// clamps are min(these, the device's declared maxima); validated (validate_safety_limits)
   SafetyLimits safety;
   bool realtime = true;  ///< try SCHED_FIFO (warns through `log` when refused)
-  /// [s] virtual device: sleep until this long before each deadline, then spin on the clock,
-  /// so that the timer's wake-up latency does not become period jitter; at most a quarter of
-  /// the period is spun. 0 sleeps to the deadline.
+  /// virtual device: how the haptic thread waits for each deadline (docs/runtime.md
+  /// "Real time"): sleep, sleep-spin (sleep to `spin_before_deadline` before it, spin the
+  /// rest), spin (the whole period; a core nothing else uses), adaptive (sleep-spin with the
+  /// margin following the measured wake-up lateness, at least `spin_before_deadline`)
+  WaitPolicy wait_policy = WaitPolicy::kSleepSpin;
+  /// [s] the spin margin of sleep-spin and the smallest margin of adaptive, [0, 0.01]; at most
+  /// a quarter of the period (sleep-spin) or half of it (adaptive) is spun. 0 sleeps to the
+  /// deadline.
   double spin_before_deadline = 100e-6;
+  /// CPU the haptic thread is pinned to, the process's other threads being kept off it while
+  /// the session runs (CpuFence); -1: not pinned. Must be one of allowed_cpus(), not the only one.
+  int haptic_cpu = -1;
+  /// with `realtime`: mlockall(MCL_CURRENT | MCL_FUTURE) at start() (undone at wait() when the
+  /// session locked it), so that no page of the process is paged out or faulted in lazily on
+  /// the haptic path; refused -> a warning through `log`
+  bool lock_memory = true;
+  /// [s] the loop's timing statistics (LoopTelemetry) start this long after the first tick,
+  /// so that what happens once at start-up (a view's page loading, cold caches) is left out;
+  /// [0, 1e6], 0 = from the first tick
+  double telemetry_warmup = 0.0;
   bool start_paused = false;
   /// where the library's messages go (any thread); empty: dropped
   std::function<void(LogLevel, const std::string&)> log;
@@ -126,6 +143,12 @@ class HapticSession final : public LiveSession {
   std::uint64_t records_written() const noexcept;
   /// Whether SCHED_FIFO was granted to the haptic thread.
   bool realtime_granted() const noexcept;
+  /// Whether start() locked the process's memory (SessionOptions::lock_memory).
+  bool memory_locked() const noexcept;
+  /// Whether the haptic thread is pinned to SessionOptions::haptic_cpu.
+  bool pinned() const noexcept;
+  /// One line for humans: SCHED_FIFO, memory lock, pinning, wait policy and margin.
+  std::string realtime_summary() const;
   const SessionOptions& options() const noexcept;
 
   struct Impl;

@@ -35,12 +35,17 @@ class TimeHistogram {
   std::atomic<double> max_{0.0};
 };
 
-/// The loop's statistics: tick period, compute time per tick and |period - nominal|.
+/// The loop's statistics: tick period, compute time per tick, |period - nominal| and the
+/// wake-up lateness of the wait's sleep.
 struct LoopStats {
-  TimeHistogram period, compute, period_error;
+  TimeHistogram period, compute, period_error, wake_late;
+  std::atomic<std::int64_t> spin_margin_ns{0};  ///< [ns] the wait's margin now
   std::atomic<std::uint64_t> ticks{0};
   std::atomic<std::uint64_t> overruns{0};
   double nominal_period = 0.0;  ///< [s]
+  /// Restarts the timing statistics (histograms, overruns; not `ticks`), from the recording
+  /// thread (~100 us: 4 x 40000 bins).
+  void restart_timing() noexcept;
   /// Fills a LoopTelemetry (percentiles) — a scan of the bins, ~100 us; call now and then.
   void summarize(LoopTelemetry& out) const noexcept;
 };
