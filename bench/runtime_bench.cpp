@@ -84,11 +84,13 @@ void BM_PtyLatency(benchmark::State& state) {
 
 // clock_nanosleep(TIMER_ABSTIME) on a grid of `sleep_us`, as the haptic thread sleeps:
 // sched 0 = normal scheduling with the default timer slack, 1 = normal with 1 ns slack,
-// 2 = SCHED_FIFO 80 (slack is not applied to it); pinned to the last CPU when `pin`
+// 2 = SCHED_FIFO 80 (slack is not applied to it); pinned to the last CPU when `pin`; with
+// `chunk_us` > 0 each sleep is made of sleeps of at most that (the lateness is the last one's)
 void BM_WakeLatency(benchmark::State& state) {
   const std::int64_t sleep_ns = state.range(0) * 1000;
   const int sched = static_cast<int>(state.range(1));
   const bool pin = state.range(2) != 0;
+  const std::int64_t chunk_ns = state.range(3) * 1000;
   for (auto _ : state) {
     std::vector<double> late;
     bool fifo = false;
@@ -101,6 +103,13 @@ void BM_WakeLatency(benchmark::State& state) {
       std::int64_t d = mono_ns();
       for (int i = 0; i < n; ++i) {
         d += sleep_ns;
+        for (std::int64_t now = mono_ns(); chunk_ns > 0 && d - now > chunk_ns; now = mono_ns()) {
+          const std::int64_t c = now + chunk_ns;
+          const timespec cs{static_cast<time_t>(c / 1000000000LL),
+                            static_cast<long>(c % 1000000000LL)};
+          while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &cs, nullptr) == EINTR) {
+          }
+        }
         const timespec ts{static_cast<time_t>(d / 1000000000LL),
                           static_cast<long>(d % 1000000000LL)};
         while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
@@ -121,17 +130,19 @@ void BM_WakeLatency(benchmark::State& state) {
 }
 
 // policy: 0 sleep, 1 sleep-spin (100 us), 2 spin, 3 adaptive (from 100 us); pin: the haptic
-// thread on the last CPU, the process's other threads off it
+// thread on the last CPU, the process's other threads off it; chunk_us: the sleep_chunk
 void BM_LoopJitter(benchmark::State& state) {
   const double rate = static_cast<double>(state.range(0));
   const bool reader = state.range(1) != 0;
   const auto policy = static_cast<WaitPolicy>(state.range(2));
   const bool pin = state.range(3) != 0;
+  const double chunk = 1e-6 * static_cast<double>(state.range(4));
   for (auto _ : state) {
     SessionOptions o;
     o.scenario = "aortic-arch";
     o.rate = rate;
     o.wait_policy = policy;
+    o.sleep_chunk = chunk;
     if (pin) o.haptic_cpu = allowed_cpus().back();
     o.trajectory = arch_trajectory(kSeconds);
     o.duration = kSeconds;
@@ -177,36 +188,40 @@ void BM_LoopJitter(benchmark::State& state) {
 
 BENCHMARK(BM_PtyLatency)->Iterations(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WakeLatency)
-    ->ArgNames({"sleep_us", "sched", "pin"})
-    ->Args({50, 2, 0})
-    ->Args({100, 2, 0})
-    ->Args({150, 2, 0})
-    ->Args({200, 2, 0})
-    ->Args({300, 2, 0})
-    ->Args({500, 2, 0})
-    ->Args({900, 2, 0})
-    ->Args({1000, 2, 0})
-    ->Args({900, 2, 1})
-    ->Args({900, 0, 0})
-    ->Args({900, 1, 0})
-    ->Args({200, 0, 0})
+    ->ArgNames({"sleep_us", "sched", "pin", "chunk_us"})
+    ->Args({50, 2, 0, 0})
+    ->Args({100, 2, 0, 0})
+    ->Args({150, 2, 0, 0})
+    ->Args({200, 2, 0, 0})
+    ->Args({300, 2, 0, 0})
+    ->Args({500, 2, 0, 0})
+    ->Args({900, 2, 0, 0})
+    ->Args({1000, 2, 0, 0})
+    ->Args({900, 2, 1, 0})
+    ->Args({900, 2, 0, 150})
+    ->Args({900, 2, 0, 100})
+    ->Args({900, 0, 0, 0})
+    ->Args({900, 1, 0, 0})
+    ->Args({200, 0, 0, 0})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_LoopJitter)
-    ->ArgNames({"rate", "reader", "policy", "pin"})
-    ->Args({1000, 0, 1, 0})
-    ->Args({1000, 1, 1, 0})
-    ->Args({4000, 0, 1, 0})
-    ->Args({4000, 1, 1, 0})
-    ->Args({1000, 0, 0, 0})
-    ->Args({1000, 0, 3, 0})
-    ->Args({1000, 1, 3, 0})
-    ->Args({1000, 0, 1, 1})
-    ->Args({1000, 1, 1, 1})
-    ->Args({1000, 0, 3, 1})
-    ->Args({1000, 1, 3, 1})
-    ->Args({1000, 0, 2, 1})
+    ->ArgNames({"rate", "reader", "policy", "pin", "chunk_us"})
+    ->Args({1000, 0, 1, 0, 150})
+    ->Args({1000, 1, 1, 0, 150})
+    ->Args({4000, 0, 1, 0, 150})
+    ->Args({4000, 1, 1, 0, 150})
+    ->Args({1000, 0, 1, 0, 0})
+    ->Args({1000, 1, 1, 0, 0})
+    ->Args({1000, 0, 0, 0, 150})
+    ->Args({1000, 0, 3, 0, 150})
+    ->Args({1000, 1, 3, 0, 150})
+    ->Args({1000, 0, 1, 1, 150})
+    ->Args({1000, 1, 1, 1, 150})
+    ->Args({1000, 0, 3, 1, 150})
+    ->Args({1000, 1, 3, 1, 150})
+    ->Args({1000, 0, 2, 1, 0})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -46,6 +46,7 @@ struct RunArgs {
   bool no_realtime = false;
   std::string wait = "sleep-spin";
   double spin_margin_us = 100.0;
+  double sleep_chunk_us = 150.0;
   int cpu = -1;
   bool no_mlock = false;
   double warmup = 0.0;
@@ -75,6 +76,12 @@ void check_run_options(const RunArgs& a) {
   check_option("--force-threshold", a.force_threshold, 0.0, false, 1e3, "N");
   check_option("--key-speed", a.key_speed, 0.0, false, 1.0, "m/s");
   check_option("--warmup", a.warmup, 0.0, false, 1e6, "s");
+  if (!(a.sleep_chunk_us == 0.0 || (a.sleep_chunk_us >= 10.0 && a.sleep_chunk_us <= 10000.0))) {
+    char b[160];
+    std::snprintf(b, sizeof b, "--sleep-chunk-us %g: must be 0 (one sleep) or in [10, 10000] us",
+                  a.sleep_chunk_us);
+    throw std::invalid_argument(b);
+  }
   check_option("--spin-margin-us", a.spin_margin_us, 0.0, false, 10000.0, "us");
   if (!parse_wait_policy(a.wait))
     throw std::invalid_argument("--wait '" + a.wait +
@@ -105,6 +112,7 @@ void run_command(RunArgs& a) {
   o.realtime = !a.no_realtime;
   o.wait_policy = *parse_wait_policy(a.wait);
   o.spin_before_deadline = a.spin_margin_us * 1e-6;
+  o.sleep_chunk = a.sleep_chunk_us * 1e-6;
   o.haptic_cpu = a.cpu;
   o.lock_memory = !a.no_mlock;
   o.telemetry_warmup = a.warmup;
@@ -274,6 +282,11 @@ void register_run(CLI::App& app) {
   cmd->add_option("--spin-margin-us", a->spin_margin_us,
                   "spin margin of sleep-spin, smallest margin of adaptive [us], [0, 10000]; at "
                   "most a quarter of the period (half: adaptive) is spun")
+      ->capture_default_str();
+  cmd->add_option("--sleep-chunk-us", a->sleep_chunk_us,
+                  "sleep in pieces of at most this long, so that the CPU is never idle longer "
+                  "(a virtual machine's CPU wakes late from longer idles) [us], 0 (one sleep) or "
+                  "[10, 10000]")
       ->capture_default_str();
   cmd->add_option("--cpu", a->cpu,
                   "pin the haptic thread to this CPU and keep the process's other threads off "

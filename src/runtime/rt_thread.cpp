@@ -55,6 +55,12 @@ std::vector<pid_t> process_threads() {
   return out;
 }
 
+void sleep_until(std::int64_t t) noexcept {
+  const timespec ts = to_timespec(t);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
 }  // namespace
 
 const char* wait_policy_name(WaitPolicy p) noexcept {
@@ -215,9 +221,9 @@ CpuFence::~CpuFence() {
 
 // ---------------------------------------------------------------------------------------------
 
-DeadlineWaiter::DeadlineWaiter(WaitPolicy policy, std::int64_t margin_ns,
-                               std::int64_t period_ns) noexcept
-    : policy_(policy) {
+DeadlineWaiter::DeadlineWaiter(WaitPolicy policy, std::int64_t margin_ns, std::int64_t period_ns,
+                               std::int64_t chunk_ns) noexcept
+    : policy_(policy), chunk_(std::max<std::int64_t>(0, chunk_ns)) {
   // a fixed margin spins at most a quarter of the period, the adaptive one up to half
   margin_max_ =
       std::max<std::int64_t>(0, policy == WaitPolicy::kAdaptive ? period_ns / 2 : period_ns / 4);
@@ -245,10 +251,17 @@ std::int64_t DeadlineWaiter::wait_until(std::int64_t deadline_ns,
   if (policy_ != WaitPolicy::kSpin) {
     const std::int64_t margin = policy_ == WaitPolicy::kSleep ? 0 : margin_;
     const std::int64_t target = deadline_ns - margin;
-    if (mono_ns() < target) {
-      const timespec ts = to_timespec(target);
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    std::int64_t now = mono_ns();
+    if (now < target) {
+      // in chunks: the CPU is never idle for longer than chunk_
+      if (chunk_ > 0) {
+        for (; target - now > chunk_ && !stop.load(std::memory_order_relaxed); now = mono_ns()) {
+          sleep_until(now + chunk_);
+          ++sleeps_;
+        }
       }
+      sleep_until(target);
+      ++sleeps_;
       late = std::max<std::int64_t>(0, mono_ns() - target);
       if (policy_ == WaitPolicy::kAdaptive) adapt(late);
     }

@@ -196,7 +196,7 @@ void HapticSession::Impl::haptic_main() noexcept {
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / opt.rate));
   DeadlineWaiter waiter(opt.wait_policy,
                         static_cast<std::int64_t>(std::llround(opt.spin_before_deadline * 1e9)),
-                        period_ns);
+                        period_ns, static_cast<std::int64_t>(std::llround(opt.sleep_chunk * 1e9)));
   const std::uint64_t max_ticks =
       opt.duration > 0 && !device_mode
           ? static_cast<std::uint64_t>(std::llround(opt.duration * opt.rate))
@@ -636,6 +636,12 @@ std::string session_options_problem(const SessionOptions& o) {
                   r.name, r.value, r.unit, r.lo_open ? '(' : '[', r.lo, r.hi);
     return b;
   }
+  if (!(o.sleep_chunk == 0.0 || (o.sleep_chunk >= 10e-6 && o.sleep_chunk <= 0.01))) {
+    std::snprintf(b, sizeof b,
+                  "session option sleep_chunk = %g s must be 0 (one sleep) or in [1e-05, 0.01]",
+                  o.sleep_chunk);
+    return b;
+  }
   const int wp = static_cast<int>(o.wait_policy);
   if (wp < 0 || wp > static_cast<int>(WaitPolicy::kAdaptive)) {
     std::snprintf(b, sizeof b,
@@ -863,6 +869,11 @@ std::string HapticSession::realtime_summary() const {
     if (s.opt.wait_policy == WaitPolicy::kSleepSpin || s.opt.wait_policy == WaitPolicy::kAdaptive)
       out += " (margin " + std::to_string(std::llround(s.opt.spin_before_deadline * 1e6)) + " us" +
              (s.opt.wait_policy == WaitPolicy::kAdaptive ? " at least)" : ")");
+    if (s.opt.wait_policy != WaitPolicy::kSpin)
+      out += s.opt.sleep_chunk > 0
+                 ? ", sleeps of at most " + std::to_string(std::llround(s.opt.sleep_chunk * 1e6)) +
+                       " us"
+                 : ", one sleep per tick";
   }
   return out;
 }

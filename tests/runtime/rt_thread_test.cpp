@@ -79,6 +79,29 @@ TEST(DeadlineWaiter, TheMarginIsClampedAndAdaptiveStaysWithinItsBounds) {
   }
 }
 
+TEST(DeadlineWaiter, AChunkedSleepNeverReturnsEarlyAndSleepsInPieces) {
+  // 1 ms periods, 100 us margin: one sleep of ~900 us per period, or with 150 us chunks about
+  // six (fewer when a piece wakes late); expected: more than twice the sleeps, none early
+  const std::int64_t period = 1000000;  // [ns]
+  std::uint64_t sleeps[2] = {0, 0};
+  for (int chunked = 0; chunked < 2; ++chunked) {
+    DeadlineWaiter w(WaitPolicy::kSleepSpin, 100000, period, chunked ? 150000 : 0);
+    std::atomic<bool> stop{false};
+    std::int64_t d = mono_ns();
+    int early = 0;
+    for (int i = 0; i < 50; ++i) {
+      d += period;
+      w.wait_until(d, stop);
+      if (mono_ns() < d) ++early;
+      if (mono_ns() > d + period) d = mono_ns();
+    }
+    EXPECT_EQ(early, 0);
+    sleeps[chunked] = w.sleeps();
+  }
+  EXPECT_LE(sleeps[0], 50u);
+  EXPECT_GT(sleeps[1], 2 * sleeps[0]);
+}
+
 TEST(DeadlineWaiter, SpinStopsWhenAskedInsteadOfWaitingForAFarDeadline) {
   DeadlineWaiter w(WaitPolicy::kSpin, 0, 1000000);
   std::atomic<bool> stop{true};

@@ -65,7 +65,9 @@ TEST_F(RunCli, RefusesEveryTimingOptionOutsideItsRangeWithOneLine) {
         Case{"--spin-margin-us 20000", "--spin-margin-us 20000"},
         Case{"--cpu 1023", "--cpu 1023: must be -1 (not pinned) or a CPU this process may use"},
         Case{"--cpu -3", "--cpu -3"}, Case{"--warmup -1", "--warmup -1"},
-        Case{"--warmup nan", "--warmup nan"}}) {
+        Case{"--warmup nan", "--warmup nan"},
+        Case{"--sleep-chunk-us 5", "--sleep-chunk-us 5: must be 0 (one sleep) or in [10, 10000]"},
+        Case{"--sleep-chunk-us nan", "--sleep-chunk-us nan"}}) {
     SCOPED_TRACE(c.args);
     EXPECT_EQ(run(base + c.args), 1);
     EXPECT_EQ(err_.rfind("angioforce: error: ", 0), 0u) << err_;

@@ -98,19 +98,26 @@ class DeadlineWaiter {
   static constexpr std::int64_t kAdaptiveGuard = 20000;  ///< [ns] added to the largest lateness
   /// `margin_ns`: spin this long before each deadline (kSleepSpin; kAdaptive's smallest
   /// margin); clamped to [0, period_ns / 4] (kSleepSpin) or [0, period_ns / 2] (kAdaptive).
-  DeadlineWaiter(WaitPolicy policy, std::int64_t margin_ns, std::int64_t period_ns) noexcept;
+  /// `chunk_ns` > 0: a sleep longer than that is made of sleeps of at most `chunk_ns`, so
+  /// that the CPU is never idle longer (in a virtual machine a virtual CPU idle for longer
+  /// than the host's halt-polling window is descheduled and wakes late); 0: one sleep.
+  DeadlineWaiter(WaitPolicy policy, std::int64_t margin_ns, std::int64_t period_ns,
+                 std::int64_t chunk_ns = 0) noexcept;
   /// Returns when CLOCK_MONOTONIC >= deadline_ns or `stop` is set. The return value is how
   /// late the sleep woke after its target [ns] (the timer's wake-up latency; 0 when it woke
   /// early or on time), or -1 when it did not sleep (kSpin, target already past).
   std::int64_t wait_until(std::int64_t deadline_ns, const std::atomic<bool>& stop) noexcept;
   /// [ns] the margin in use now.
   std::int64_t margin_ns() const noexcept { return margin_; }
+  /// Sleeps so far (chunks included; 0 with kSpin).
+  std::uint64_t sleeps() const noexcept { return sleeps_; }
   WaitPolicy policy() const noexcept { return policy_; }
 
  private:
   void adapt(std::int64_t late) noexcept;
   WaitPolicy policy_;
-  std::int64_t margin_, margin_min_, margin_max_;
+  std::int64_t margin_, margin_min_, margin_max_, chunk_;
+  std::uint64_t sleeps_ = 0;
   std::array<std::int32_t, kWindow> window_{};  // [ns] last wake-up latenesses
   int n_ = 0, next_ = 0;
 };

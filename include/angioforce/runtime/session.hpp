@@ -75,6 +75,11 @@ struct SessionOptions {
   /// CPU the haptic thread is pinned to, the process's other threads being kept off it while
   /// the session runs (CpuFence); -1: not pinned. Must be one of allowed_cpus(), not the only one.
   int haptic_cpu = -1;
+  /// [s] the wait's sleep is made of sleeps of at most this length, so that the CPU is never
+  /// idle longer (a virtual CPU idle longer than the host's halt-polling window, ~200 us, is
+  /// descheduled and wakes late; docs/runtime.md "Real time"); 0 or [10e-6, 0.01], 0 = one
+  /// sleep
+  double sleep_chunk = 150e-6;
   /// with `realtime`: mlockall(MCL_CURRENT | MCL_FUTURE) at start() (undone at wait() when the
   /// session locked it), so that no page of the process is paged out or faulted in lazily on
   /// the haptic path; refused -> a warning through `log`
