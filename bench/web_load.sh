@@ -50,23 +50,27 @@ one_run() {  # $1 = label, $2 = page query ("" = no browser)
   local port; port=$(free_port)
   local log; log=$(mktemp)
   local blog; blog=$(mktemp)
-  local t0; t0=$(date +%s.%N)
   # shellcheck disable=SC2086
   "$bin" run --device virtual --scenario aortic-arch --warmup "$warmup" $run_args \
     --listen "127.0.0.1:$port" --web-dir "$build/web-dist" >"$log" 2>&1 &
   local pid=$!
-  for _ in $(seq 100); do curl -sf "http://127.0.0.1:$port/api/stats" >/dev/null 2>&1 && break; sleep 0.1; done
+  for _ in $(seq 600); do curl -sf "http://127.0.0.1:$port/api/stats" >/dev/null 2>&1 && break; sleep 0.1; done
+  # the loop runs from just before the server answers: the window [Unix s] follows the warm-up
+  local t0 w0 w1
+  t0=$(date +%s.%N)
+  w0=$(python3 -c "print($t0 + $warmup + 0.5)")
+  w1=$(python3 -c "print($t0 + $warmup + 0.5 + $secs)")
   local bpid=""
   if [ -n "$2" ]; then
     AF_WEB_NODE_MODULES=$nm "${taskset_cmd[@]}" node "$here/tests/web/browser_client.mjs" \
-      "http://127.0.0.1:$port/?$2" "$((warmup + secs))" >"$blog" 2>&1 &
+      "http://127.0.0.1:$port/?$2" "$secs" "$w0" "$w1" >"$blog" 2>&1 &
     bpid=$!
     for _ in $(seq 600); do
       curl -sf "http://127.0.0.1:$port/api/stats" | grep -q '"clients":1' && break; sleep 0.1
     done
   fi
   # the window starts when the warm-up is over
-  local left; left=$(python3 -c "import time; print(max(0.0, $t0 + $warmup + 0.5 - time.time()))")
+  local left; left=$(python3 -c "import time; print(max(0.0, $w0 - time.time()))")
   [ "$left" = "0.0" ] && echo "web_load: the page connected after the warm-up; raise AF_WARMUP" >&2
   sleep "$left"
   local s1 s2 st c1 c2

@@ -881,17 +881,21 @@ const SessionOptions& HapticSession::options() const noexcept { return impl_->op
 
 std::string format_telemetry(const LoopTelemetry& t) {
   char b[768];
-  std::snprintf(b, sizeof b,
-                "ticks %llu, overruns %llu; period p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max "
-                "%.1f us; |period error| p99.9 %.1f us; compute p50 %.1f us, p99 %.1f us, p99.9 "
-                "%.1f us, max %.1f us; wake-up lateness p50 %.1f us, p99.9 %.1f us, max %.1f us; "
-                "spin margin %.1f us",
-                static_cast<unsigned long long>(t.ticks),
-                static_cast<unsigned long long>(t.overruns), t.period_p50 * 1e6, t.period_p99 * 1e6,
-                t.period_p999 * 1e6, t.period_max * 1e6, t.period_error_p999 * 1e6,
-                t.compute_p50 * 1e6, t.compute_p99 * 1e6, t.compute_p999 * 1e6, t.compute_max * 1e6,
-                t.wake_late_p50 * 1e6, t.wake_late_p999 * 1e6, t.wake_late_max * 1e6,
-                t.spin_margin * 1e6);
+  int n = std::snprintf(
+      b, sizeof b,
+      "ticks %llu, overruns %llu; period p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us; "
+      "|period error| p99.9 %.1f us; compute p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f "
+      "us",
+      static_cast<unsigned long long>(t.ticks), static_cast<unsigned long long>(t.overruns),
+      t.period_p50 * 1e6, t.period_p99 * 1e6, t.period_p999 * 1e6, t.period_max * 1e6,
+      t.period_error_p999 * 1e6, t.compute_p50 * 1e6, t.compute_p99 * 1e6, t.compute_p999 * 1e6,
+      t.compute_max * 1e6);
+  // the wait's numbers when it slept or spun (the virtual device's clock)
+  if (n > 0 && n < static_cast<int>(sizeof b) && (t.wake_late_max > 0 || t.spin_margin > 0))
+    std::snprintf(b + n, sizeof b - static_cast<std::size_t>(n),
+                  "; wake-up lateness p50 %.1f us, p99.9 %.1f us, max %.1f us; spin margin %.1f us",
+                  t.wake_late_p50 * 1e6, t.wake_late_p999 * 1e6, t.wake_late_max * 1e6,
+                  t.spin_margin * 1e6);
   return b;
 }
 

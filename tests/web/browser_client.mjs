@@ -1,11 +1,14 @@
 // Keeps the training view open in headless chromium for a while (a connected browser for the
-// web_load benchmark). Usage: node browser_client.mjs <url> <seconds>
+// web_load benchmark). Usage: node browser_client.mjs <url> <seconds> [<from> <to>]
+// With <from> and <to> (Unix times [s]) it measures the page's renders in that window and
+// closes at <to>; otherwise over the <seconds> after the page streams.
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 
-const [url, seconds = '10'] = process.argv.slice(2);
+const [url, seconds = '10', from, to] = process.argv.slice(2);
+const sleepUntil = (unixSeconds) => new Promise((r) => setTimeout(r, Math.max(0, unixSeconds * 1000 - Date.now())));
 const { chromium } = createRequire(path.join(process.env.AF_WEB_NODE_MODULES ?? '.', 'noop.js'))('playwright-core');
 const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'af-bench-chromium-'));
 const context = await chromium.launchPersistentContext(dir, {
@@ -20,8 +23,10 @@ await page.goto(url);
 await page.waitForFunction(() => window.__af && window.__af.stateFrames > 0, null, { timeout: 20000 }).catch(() => {});
 const read = () => page.evaluate(() => ({ frames: window.__af?.stateFrames ?? 0, renders: window.__af?.renders ?? 0,
   fps: window.__af?.renderFps ?? 0, timing: window.__af?.timing ?? {}, now: performance.now() })).catch(() => null);
+if (from !== undefined) await sleepUntil(Number(from));
 const a = await read();
-await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
+if (to !== undefined) await sleepUntil(Number(to));
+else await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
 const b = await read();
 const frames = b?.frames ?? 0;
 console.log(`browser_client: ${frames} state frames received`);
