@@ -7,6 +7,7 @@
 #include <sched.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
@@ -110,7 +111,28 @@ std::string format_cpu_list(const std::vector<int>& cpus) {
   return out;
 }
 
+std::string memory_lock_problem(long long memlock_limit_bytes, bool cap_ipc_lock) {
+  if (memlock_limit_bytes < 0 || cap_ipc_lock) return {};
+  return "memory not locked: the memlock limit (" + std::to_string(memlock_limit_bytes / 1024) +
+         " kB) would make later allocations fail once reached (raise it, ulimit -l unlimited, "
+         "or grant CAP_IPC_LOCK)";
+}
+
 std::string lock_process_memory() {
+  rlimit rl{};
+  long long limit = -1;
+  if (getrlimit(RLIMIT_MEMLOCK, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY)
+    limit = static_cast<long long>(rl.rlim_cur);
+  // CAP_IPC_LOCK (bit 14) in the effective set lifts the limit
+  bool cap = false;
+  {
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line))
+      if (line.rfind("CapEff:", 0) == 0)
+        cap = (std::strtoull(line.c_str() + 7, nullptr, 16) >> 14) & 1u;
+  }
+  if (std::string p = memory_lock_problem(limit, cap); !p.empty()) return p;
   if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) return {};
   return std::string("mlockall refused: ") + std::strerror(errno);
 }

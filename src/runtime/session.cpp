@@ -758,10 +758,7 @@ void HapticSession::start() {
     const std::string p = lock_process_memory();
     s.memory_locked = p.empty();
     s.unlock_memory_at_end = p.empty() && !had;
-    if (!p.empty())
-      s.log(LogLevel::kWarning,
-            p + "; the process's memory is not locked (grant CAP_IPC_LOCK or raise the memlock "
-                "limit)");
+    if (!p.empty()) s.log(LogLevel::kWarning, p + "; the session runs with its memory unlocked");
   }
   if (s.opt.haptic_cpu >= 0) {
     s.fence = std::make_unique<CpuFence>(s.opt.haptic_cpu);

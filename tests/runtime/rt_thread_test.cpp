@@ -148,6 +148,14 @@ TEST(CpuFence, ACpuThisProcessMayNotUseIsRefusedAndNothingChanges) {
   EXPECT_EQ(none.problem(), "");
 }
 
+TEST(RtThread, MemoryIsLockedOnlyWhereLaterAllocationsCannotFailForIt) {
+  EXPECT_EQ(memory_lock_problem(-1, false), "");              // unlimited
+  EXPECT_EQ(memory_lock_problem(8 << 20, true), "");          // CAP_IPC_LOCK lifts the limit
+  const std::string p = memory_lock_problem(8 << 20, false);  // Debian's default 8 MiB
+  EXPECT_NE(p.find("memlock limit (8192 kB)"), std::string::npos) << p;
+  EXPECT_EQ(p.find('\n'), std::string::npos);
+}
+
 TEST(RtThread, CpuListsAreFormattedAsRanges) {
   EXPECT_EQ(format_cpu_list({0, 1, 3}), "0-1,3");
   EXPECT_EQ(format_cpu_list({2}), "2");

@@ -43,7 +43,12 @@ std::vector<int> allowed_cpus();
 /// "0-1,3" for {0, 1, 3}.
 std::string format_cpu_list(const std::vector<int>& cpus);
 
-/// mlockall(MCL_CURRENT | MCL_FUTURE). Empty on success, else the reason (one line).
+/// Why locking all memory would be unsafe, or empty: with a finite memlock limit and without
+/// CAP_IPC_LOCK, mlockall(MCL_FUTURE) may succeed and make later allocations (thread stacks,
+/// heap growth) fail once the limit is reached. `memlock_limit_bytes` < 0: unlimited.
+std::string memory_lock_problem(long long memlock_limit_bytes, bool cap_ipc_lock);
+/// mlockall(MCL_CURRENT | MCL_FUTURE) unless memory_lock_problem() for this process says no.
+/// Empty on success, else the reason (one line).
 std::string lock_process_memory();
 /// munlockall().
 void unlock_process_memory() noexcept;
