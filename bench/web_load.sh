@@ -10,7 +10,7 @@
 # and the CPU chromium used in the window.
 # Environment:
 #   AF_RUN_ARGS      extra `run` options, e.g. "--cpu 1 --wait adaptive"
-#   AF_VIEW_QUERIES  page settings to try (space-separated), default "fps=30 fps=10 fps=30&noise=0"
+#   AF_VIEW_QUERIES  page addresses' queries to try (space-separated), default "fps=30"
 #   AF_BROWSER_CPUS  run chromium under `taskset -c <list>` (e.g. 0, off the haptic CPU)
 #   AF_WARMUP        [s] default 25
 set -euo pipefail
@@ -20,7 +20,7 @@ bin=$build/bin/angioforce
 nm=$(cd "$build" && pwd)/web-src/node_modules
 here=$(cd "$(dirname "$0")/.." && pwd)
 run_args=${AF_RUN_ARGS:-}
-queries=${AF_VIEW_QUERIES:-"fps=30 fps=10 fps=30&noise=0"}
+queries=${AF_VIEW_QUERIES:-"fps=30"}
 warmup=${AF_WARMUP:-25}
 [ -x "$bin" ] || { echo "web_load: $bin not built" >&2; exit 1; }
 "$bin" run --help >/dev/null 2>&1 || { echo "web_load: $bin has no run command yet" >&2; exit 1; }

@@ -39,7 +39,6 @@ export class Fluoro {
     this.fov = 0; // [mm] field of view diameter; 0 = the whole scene
     this.pan = null; // [mm] centre of the field when it follows the tip
     this.radius = 0.45; // [mm] instrument radius
-    this.noiseEnabled = true; // the quantum mottle (off: ?noise=0, a lighter page)
     this.state = null;
     this.frame = 0;
     this.random = rng(20261212);
@@ -246,10 +245,8 @@ export class Fluoro {
     }
 
     // noise, vignette, mask
-    if (this.noiseEnabled && this.noise.length > 0) {
-      const n = this.noise[this.frame++ % this.noise.length];
-      ctx.drawImage(n, 0, 0, w, h);
-    }
+    const n = this.noise[this.frame++ % this.noise.length];
+    ctx.drawImage(n, 0, 0, w, h);
     ctx.drawImage(this.layers.vig, 0, 0);
     ctx.strokeStyle = 'rgba(120,130,140,0.35)';
     ctx.lineWidth = this.dpr;

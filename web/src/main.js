@@ -10,12 +10,6 @@ import { DEFAULT_SCALARS, decodeState, metricsCsv, metricsJson, msg } from './pr
 import { Scene3D } from './scene3d.js';
 
 const $ = (id) => document.getElementById(id);
-// the page's load on a shared machine, from its address (docs/training-view.md): ?fps=N renders
-// the 3D and fluoroscopy views at most N times a second (1..60, default 30); ?noise=0 leaves
-// out the fluoroscopy's quantum mottle
-const PARAMS = new URLSearchParams(location.search);
-const RENDER_FPS = Math.min(60, Math.max(1, Number(PARAMS.get('fps')) || 30));
-const NOISE = PARAMS.get('noise') !== '0';
 const DEG = 180 / Math.PI;
 const WEIGHT_NAMES = [['w_collision', 'collision', '#ff7a6b'], ['w_friction', 'friction', '#ffc857'], ['w_blood', 'blood flow', '#4cc9f0'], ['w_viscous', 'viscous', '#b79cff']];
 
@@ -38,7 +32,6 @@ const app = {
   lastDom: 0,
   lastPlot: 0,
   lastRender: 0,
-  renders: 0,
   retry: 500,
 };
 // read-only hooks for the end-to-end test (tests/web/e2e.mjs)
@@ -50,8 +43,6 @@ window.__af = {
   get serverErrors() { return app.serverErrors; },
   get connected() { return app.connected; },
   get timing() { return { ...timing }; },
-  get renders() { return app.renders; },
-  get renderFps() { return RENDER_FPS; },
 };
 
 // worst duration of each part of the page [ms] (read by the browser test)
@@ -64,7 +55,6 @@ function timed(name, f) {
 
 const view3d = new Scene3D($('canvas3d'));
 const fluoro = new Fluoro($('fluoro-canvas'), $('fluoro-host'));
-fluoro.noiseEnabled = NOISE;
 const plots = new Plots($('plot-components'), $('plot-resultant'));
 buildWeights();
 
@@ -440,13 +430,11 @@ function frame(now) {
     plots.redraw();
     app.lastPlot = now;
   }
-  // the views at most RENDER_FPS (30) times a second: smooth enough, and kind to a shared
-  // machine (1.5 ms of slack so that a 60 Hz display keeps every second frame)
-  if (now - app.lastRender > 1000 / RENDER_FPS - 1.5) {
+  // the views at most 30 times a second: smooth enough, and kind to a shared machine
+  if (now - app.lastRender > 32) {
     timed('render3d', () => view3d.render());
     timed('renderFluoro', () => fluoro.render());
     app.lastRender = now;
-    ++app.renders;
   }
   requestAnimationFrame(frame);
 }
