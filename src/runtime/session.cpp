@@ -22,17 +22,12 @@
 #include "angioforce/lockfree.hpp"
 #include "angioforce/output/output_file.hpp"
 #include "angioforce/runtime/recording.hpp"
+#include "angioforce/runtime/rt_thread.hpp"
 #include "angioforce/runtime/telemetry.hpp"
 #include "scene.hpp"
 
 namespace af {
 namespace {
-
-std::int64_t mono_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 timespec to_timespec(std::int64_t ns) noexcept {
   timespec ts;
@@ -73,7 +68,13 @@ nlohmann::json telemetry_to_json(const LoopTelemetry& t) {
        {{"p50", t.compute_p50},
         {"p99", t.compute_p99},
         {"p999", t.compute_p999},
-        {"max", t.compute_max}}}};
+        {"max", t.compute_max}}},
+      {"wake_late_s",
+       {{"p50", t.wake_late_p50},
+        {"p99", t.wake_late_p99},
+        {"p999", t.wake_late_p999},
+        {"max", t.wake_late_max}}},
+      {"spin_margin_s", t.spin_margin}};
 }
 
 }  // namespace
@@ -115,6 +116,9 @@ struct HapticSession::Impl {
 
   std::atomic<bool> stop_flag{false}, haptic_done{false}, joined{false}, started{false};
   std::atomic<bool> rt_granted{false};
+  std::atomic<bool> pinned{false};
+  bool memory_locked = false, unlock_memory_at_end = false;
+  std::unique_ptr<CpuFence> fence;  // the other threads off opt.haptic_cpu while running
   std::thread haptic, builder, recorder;
   std::mutex join_mutex;
 
@@ -144,7 +148,7 @@ struct HapticSession::Impl {
   }
 
   struct HapticLoop;
-  void request_realtime_priority() noexcept;
+  void setup_haptic_thread() noexcept;
   void haptic_main() noexcept;
   void builder_main();
   void recorder_main();
@@ -197,9 +201,10 @@ struct HapticSession::Impl::HapticLoop {
   void update_telemetry(std::int64_t now, std::int64_t compute_start) noexcept;
 
   Impl& s_;
-  const double dt_;               // [s] haptic period
-  const std::int64_t period_ns_;  // [ns] haptic period
-  const std::int64_t spin_ns_;    // [ns] spin before each deadline (virtual device)
+  const double dt_;                   // [s] haptic period
+  const std::int64_t period_ns_;      // [ns] haptic period
+  DeadlineWaiter waiter_;             // the wait policy of the virtual device's clock
+  const std::uint64_t warmup_ticks_;  // ticks left out of the timing statistics
   const std::uint64_t max_ticks_;
   const std::int64_t t_start_;     // [ns] monotonic start of the loop
   const std::int64_t refresh_ns_;  // [ns] zero-command refresh interval while not connected
@@ -232,21 +237,39 @@ struct HapticSession::Impl::HapticLoop {
   Snapshot snap_;
 };
 
-void HapticSession::Impl::request_realtime_priority() noexcept {
-  if (!opt.realtime) return;
-  sched_param sp{};
-  sp.sched_priority = std::min(80, sched_get_priority_max(SCHED_FIFO));
-  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-  rt_granted.store(rc == 0);
-  if (rc != 0)
-    log(LogLevel::kWarning, std::string("real-time priority (SCHED_FIFO) refused: ") +
-                                std::strerror(rc) +
-                                "; the haptic loop runs with normal scheduling (grant "
-                                "CAP_SYS_NICE or an rtprio limit for better timing)");
+// pinning, SCHED_FIFO, timer slack and a prefaulted stack, before the first tick (this may
+// allocate and log; the haptic path after it does neither)
+void HapticSession::Impl::setup_haptic_thread() noexcept {
+  if (opt.haptic_cpu >= 0) {
+    const std::string p = pin_current_thread(opt.haptic_cpu);
+    pinned.store(p.empty());
+    if (!p.empty()) log(LogLevel::kWarning, p + "; the haptic thread runs unpinned");
+  }
+  if (opt.realtime) {
+    const std::string p = set_fifo_priority(80);
+    rt_granted.store(p.empty());
+    if (!p.empty())
+      log(LogLevel::kWarning, "real-time priority (SCHED_FIFO) refused: " + p +
+                                  "; the haptic loop runs with normal scheduling (grant "
+                                  "CAP_SYS_NICE or an rtprio limit for better timing)");
+  }
+  // the default 50 us slack of a normal thread would land in every sleep (SCHED_FIFO has none)
+  (void)set_timer_slack(1);
+  prefault_stack(256 * 1024);
+  if (opt.wait_policy == WaitPolicy::kSpin && !device_mode && rt_granted.load()) {
+    const std::optional<long> rt = rt_runtime_us();
+    if (!rt || *rt != -1)
+      log(LogLevel::kWarning,
+          "wait policy spin at SCHED_FIFO with RT throttling on (kernel.sched_rt_runtime_us = " +
+              (rt ? std::to_string(*rt) : std::string("?")) +
+              "): the kernel stops this thread for about 50 ms each second while another task "
+              "wants its CPU; use spin only on a core nothing else runs on, else sleep-spin or "
+              "adaptive");
+  }
 }
 
 void HapticSession::Impl::haptic_main() noexcept {
-  request_realtime_priority();  // before the hook: this may log
+  setup_haptic_thread();  // (before the hook: this may log)
   if (opt.haptic_thread_hook) opt.haptic_thread_hook(true);
   {
     HapticLoop loop(*this);
@@ -260,9 +283,11 @@ HapticSession::Impl::HapticLoop::HapticLoop(Impl& impl) noexcept
     : s_(impl),
       dt_(1.0 / impl.opt.rate),
       period_ns_(static_cast<std::int64_t>(std::llround(1e9 / impl.opt.rate))),
-      spin_ns_(std::clamp<std::int64_t>(
-          static_cast<std::int64_t>(std::llround(impl.opt.spin_before_deadline * 1e9)), 0,
-          period_ns_ / 4)),
+      waiter_(impl.opt.wait_policy,
+              static_cast<std::int64_t>(std::llround(impl.opt.spin_before_deadline * 1e9)),
+              period_ns_, static_cast<std::int64_t>(std::llround(impl.opt.sleep_chunk * 1e9))),
+      warmup_ticks_(
+          static_cast<std::uint64_t>(std::llround(impl.opt.telemetry_warmup * impl.opt.rate))),
       max_ticks_(impl.opt.duration > 0 && !impl.device_mode
                      ? static_cast<std::uint64_t>(std::llround(impl.opt.duration * impl.opt.rate))
                      : ~0ull),
@@ -280,6 +305,11 @@ HapticSession::Impl::HapticLoop::HapticLoop(Impl& impl) noexcept
 
 void HapticSession::Impl::HapticLoop::run() noexcept {
   while (!s_.stop_flag.load(std::memory_order_relaxed)) {
+    if (warmup_ticks_ > 0 && tick_ == warmup_ticks_ && last_tick_ >= 0) {
+      // statistics from here on; the next period is not measured (this took ~100 us of it)
+      s_.stats.restart_timing();
+      last_tick_ = -1;
+    }
     wait_for_deadline();
     const std::int64_t now = mono_ns();
     const bool grid = now >= deadline_;
@@ -304,13 +334,11 @@ void HapticSession::Impl::HapticLoop::wait_for_deadline() noexcept {
     }
     return;
   }
-  // sleep to shortly before the deadline, then spin the rest: the wake-up latency of the
-  // timer lands in the spin instead of in the period
-  const timespec ts = to_timespec(deadline_ - spin_ns_);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
-  while (mono_ns() < deadline_ && !s_.stop_flag.load(std::memory_order_relaxed)) {
-  }
+  // the wait policy (rt_thread.hpp): with a spin margin, the timer's wake-up latency lands in
+  // the spin instead of in the period
+  const std::int64_t late = waiter_.wait_until(deadline_, s_.stop_flag);
+  if (late >= 0) s_.stats.wake_late.add(1e-9 * static_cast<double>(late));
+  s_.stats.spin_margin_ns.store(waiter_.margin_ns(), std::memory_order_relaxed);
 }
 
 // commands from the views
@@ -714,6 +742,7 @@ std::string session_options_problem(const SessionOptions& o) {
       {"key_speed", o.key_speed, 0.0, false, 1.0, "m/s"},
       {"key_rotation_speed", o.key_rotation_speed, 0.0, false, 100.0, "rad/s"},
       {"spin_before_deadline", o.spin_before_deadline, 0.0, false, 0.01, "s"},
+      {"telemetry_warmup", o.telemetry_warmup, 0.0, false, 1e6, "s"},
       {"watchdog", o.watchdog, 0.002, false, 2.0, "s"},
       {"max_input_speed", o.max_input_speed, 0.0, true, 10.0, "m/s"},
       {"max_input_rotation_speed", o.max_input_rotation_speed, 0.0, true, 1000.0, "rad/s"},
@@ -726,6 +755,37 @@ std::string session_options_problem(const SessionOptions& o) {
     std::snprintf(b, sizeof b, "session option %s = %g %s must be a finite number in %c%g, %g]",
                   r.name, r.value, r.unit, r.lo_open ? '(' : '[', r.lo, r.hi);
     return b;
+  }
+  if (!(o.sleep_chunk == 0.0 || (o.sleep_chunk >= 10e-6 && o.sleep_chunk <= 0.01))) {
+    std::snprintf(b, sizeof b,
+                  "session option sleep_chunk = %g s must be 0 (one sleep) or in [1e-05, 0.01]",
+                  o.sleep_chunk);
+    return b;
+  }
+  const int wp = static_cast<int>(o.wait_policy);
+  if (wp < 0 || wp > static_cast<int>(WaitPolicy::kAdaptive)) {
+    std::snprintf(b, sizeof b,
+                  "session option wait_policy = %d must be sleep, sleep-spin, spin or adaptive",
+                  wp);
+    return b;
+  }
+  if (o.haptic_cpu != -1) {
+    const std::vector<int> cpus = allowed_cpus();
+    const std::string list = format_cpu_list(cpus);
+    if (std::find(cpus.begin(), cpus.end(), o.haptic_cpu) == cpus.end()) {
+      std::snprintf(b, sizeof b,
+                    "session option haptic_cpu = %d must be -1 (not pinned) or a CPU this "
+                    "process may use (%s)",
+                    o.haptic_cpu, list.c_str());
+      return b;
+    }
+    if (cpus.size() < 2) {
+      std::snprintf(b, sizeof b,
+                    "session option haptic_cpu = %d is the only CPU this process may use (%s): "
+                    "the other threads could not be kept off it",
+                    o.haptic_cpu, list.c_str());
+      return b;
+    }
   }
   // the watchdog must outlast a couple of samples
   if (o.device != "virtual" && o.watchdog < 2.0 / o.rate) {
@@ -811,6 +871,20 @@ HapticSession::~HapticSession() {
 void HapticSession::start() {
   Impl& s = *impl_;
   if (s.started.exchange(true)) throw std::logic_error("HapticSession::start called twice");
+  // process-wide real-time set-up: locked memory, the other threads off the haptic CPU (the
+  // threads started here and later by this thread inherit that)
+  if (s.opt.realtime && s.opt.lock_memory) {
+    const bool had = process_memory_locked();
+    const std::string p = lock_process_memory();
+    s.memory_locked = p.empty();
+    s.unlock_memory_at_end = p.empty() && !had;
+    if (!p.empty()) s.log(LogLevel::kWarning, p + "; the session runs with its memory unlocked");
+  }
+  if (s.opt.haptic_cpu >= 0) {
+    s.fence = std::make_unique<CpuFence>(s.opt.haptic_cpu);
+    if (!s.fence->problem().empty())
+      s.log(LogLevel::kWarning, s.fence->problem() + "; the other threads are not kept off it");
+  }
   s.builder = std::thread([&s] { s.builder_main(); });
   if (s.writer) s.recorder = std::thread([&s] { s.recorder_main(); });
   s.haptic = std::thread([&s] { s.haptic_main(); });
@@ -840,6 +914,8 @@ void HapticSession::wait() {
   if (s.builder.joinable()) s.builder.join();
   if (s.recorder.joinable()) s.recorder.join();
   s.joined.store(true);
+  s.fence.reset();  // the threads' CPUs as before
+  if (s.unlock_memory_at_end) unlock_process_memory();
   // the end of the recording: metrics, telemetry, end marker; plus a sidecar JSON
   if (s.writer) {
     nlohmann::json m;
@@ -893,19 +969,50 @@ std::uint64_t HapticSession::records_written() const noexcept {
   return impl_->records_written.load();
 }
 bool HapticSession::realtime_granted() const noexcept { return impl_->rt_granted.load(); }
+bool HapticSession::memory_locked() const noexcept { return impl_->memory_locked; }
+bool HapticSession::pinned() const noexcept { return impl_->pinned.load(); }
+
+std::string HapticSession::realtime_summary() const {
+  const Impl& s = *impl_;
+  std::string out = std::string("SCHED_FIFO ") + (s.rt_granted.load() ? "granted" : "not granted");
+  out += s.memory_locked ? ", memory locked" : ", memory not locked";
+  if (s.opt.haptic_cpu >= 0) {
+    out += s.pinned.load() ? ", haptic thread on CPU " + std::to_string(s.opt.haptic_cpu)
+                           : ", haptic thread not pinned";
+    if (s.fence && s.fence->active()) out += " (the process's other threads kept off it)";
+  }
+  if (!s.device_mode) {
+    out += std::string(", wait ") + wait_policy_name(s.opt.wait_policy);
+    if (s.opt.wait_policy == WaitPolicy::kSleepSpin || s.opt.wait_policy == WaitPolicy::kAdaptive)
+      out += " (margin " + std::to_string(std::llround(s.opt.spin_before_deadline * 1e6)) + " us" +
+             (s.opt.wait_policy == WaitPolicy::kAdaptive ? " at least)" : ")");
+    if (s.opt.wait_policy != WaitPolicy::kSpin)
+      out += s.opt.sleep_chunk > 0
+                 ? ", sleeps of at most " + std::to_string(std::llround(s.opt.sleep_chunk * 1e6)) +
+                       " us"
+                 : ", one sleep per tick";
+  }
+  return out;
+}
 const SessionOptions& HapticSession::options() const noexcept { return impl_->opt; }
 
 std::string format_telemetry(const LoopTelemetry& t) {
-  char b[512];
-  std::snprintf(b, sizeof b,
-                "ticks %llu, overruns %llu; period p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max "
-                "%.1f us; |period error| p99.9 %.1f us; compute p50 %.1f us, p99 %.1f us, p99.9 "
-                "%.1f us, max %.1f us",
-                static_cast<unsigned long long>(t.ticks),
-                static_cast<unsigned long long>(t.overruns), t.period_p50 * 1e6, t.period_p99 * 1e6,
-                t.period_p999 * 1e6, t.period_max * 1e6, t.period_error_p999 * 1e6,
-                t.compute_p50 * 1e6, t.compute_p99 * 1e6, t.compute_p999 * 1e6,
-                t.compute_max * 1e6);
+  char b[768];
+  int n = std::snprintf(
+      b, sizeof b,
+      "ticks %llu, overruns %llu; period p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us; "
+      "|period error| p99.9 %.1f us; compute p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f "
+      "us",
+      static_cast<unsigned long long>(t.ticks), static_cast<unsigned long long>(t.overruns),
+      t.period_p50 * 1e6, t.period_p99 * 1e6, t.period_p999 * 1e6, t.period_max * 1e6,
+      t.period_error_p999 * 1e6, t.compute_p50 * 1e6, t.compute_p99 * 1e6, t.compute_p999 * 1e6,
+      t.compute_max * 1e6);
+  // the wait's numbers when it slept or spun (the virtual device's clock)
+  if (n > 0 && n < static_cast<int>(sizeof b) && (t.wake_late_max > 0 || t.spin_margin > 0))
+    std::snprintf(b + n, sizeof b - static_cast<std::size_t>(n),
+                  "; wake-up lateness p50 %.1f us, p99.9 %.1f us, max %.1f us; spin margin %.1f us",
+                  t.wake_late_p50 * 1e6, t.wake_late_p999 * 1e6, t.wake_late_max * 1e6,
+                  t.spin_margin * 1e6);
   return b;
 }
 

@@ -1,11 +1,14 @@
 // Keeps the training view open in headless chromium for a while (a connected browser for the
-// web_load benchmark). Usage: node browser_client.mjs <url> <seconds>
+// web_load benchmark). Usage: node browser_client.mjs <url> <seconds> [<from> <to>]
+// With <from> and <to> (Unix times [s]) it measures the page's renders in that window and
+// closes at <to>; otherwise over the <seconds> after the page streams.
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 
-const [url, seconds = '10'] = process.argv.slice(2);
+const [url, seconds = '10', from, to] = process.argv.slice(2);
+const sleepUntil = (unixSeconds) => new Promise((r) => setTimeout(r, Math.max(0, unixSeconds * 1000 - Date.now())));
 const { chromium } = createRequire(path.join(process.env.AF_WEB_NODE_MODULES ?? '.', 'noop.js'))('playwright-core');
 const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'af-bench-chromium-'));
 const context = await chromium.launchPersistentContext(dir, {
@@ -18,8 +21,21 @@ const context = await chromium.launchPersistentContext(dir, {
 const page = context.pages()[0] ?? (await context.newPage());
 await page.goto(url);
 await page.waitForFunction(() => window.__af && window.__af.stateFrames > 0, null, { timeout: 20000 }).catch(() => {});
-await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
-const frames = await page.evaluate(() => window.__af?.stateFrames ?? 0).catch(() => 0);
+const read = () => page.evaluate(() => ({ frames: window.__af?.stateFrames ?? 0, renders: window.__af?.renders ?? 0,
+  fps: window.__af?.renderFps ?? 0, timing: window.__af?.timing ?? {}, now: performance.now() })).catch(() => null);
+if (from !== undefined) await sleepUntil(Number(from));
+const a = await read();
+if (to !== undefined) await sleepUntil(Number(to));
+else await new Promise((r) => setTimeout(r, Number(seconds) * 1000));
+const b = await read();
+const frames = b?.frames ?? 0;
 console.log(`browser_client: ${frames} state frames received`);
+if (a && b) {
+  // what the page did while it was connected: renders per second against the asked rate, and
+  // its worst render times [ms]
+  const s = (b.now - a.now) / 1000;
+  console.log(`browser_client: ${((b.renders - a.renders) / s).toFixed(1)} renders/s (fps=${b.fps}), ` +
+    `${((b.frames - a.frames) / s).toFixed(1)} state frames/s, worst ms ${JSON.stringify(b.timing)}`);
+}
 await context.close();
 fs.rmSync(dir, { recursive: true, force: true });
