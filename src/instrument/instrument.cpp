@@ -404,13 +404,14 @@ InstrumentParams instrument_preset(const std::string& name) {
   }
   if (name == "guidewire-035-angled") {
     // hydrophilic angled 0.035" (Terumo Radifocus / Glidewire class): soft 3 cm distal core
-    // taper, 45 deg bend about 5 mm from the tip, stiff nitinol shaft
+    // taper, 45 deg bend centred 8 mm from the tip (a 6 mm limb beyond it, reaching ~5 mm off
+    // the shaft's line: enough to miss a 10 mm ostium when turned away), stiff nitinol shaft
     const double ei_tip = 6.5e-6;    // [N m^2] 0.2 mm nitinol core + jacket
     const double ei_shaft = 2.3e-4;  // [N m^2] 0.5 mm nitinol core + jacket
     Section tip = sec(0.03, kR035, 0.0, e_for(ei_tip, kR035), 1420.0, 0.02);
     tip.shape = RestShape::kAngled;
     tip.angle = 45.0 * kDeg;
-    tip.angle_distance = 0.005;
+    tip.angle_distance = 0.008;
     tip.bend_length = 0.004;
     Section shaft = sec(1.0, kR035, 0.0, e_for(ei_shaft, kR035), 2830.0, 0.0);
     return device("guidewire-035-angled", 1.5, {tip, shaft});
