@@ -22,13 +22,6 @@
 namespace af {
 namespace {
 
-timespec to_timespec(std::int64_t ns) noexcept {
-  timespec ts;
-  ts.tv_sec = static_cast<time_t>(ns / 1000000000LL);
-  ts.tv_nsec = static_cast<long>(ns % 1000000000LL);
-  return ts;
-}
-
 std::vector<int> cpus_of(const cpu_set_t& s) {
   std::vector<int> out;
   for (int c = 0; c < CPU_SETSIZE; ++c)
@@ -83,6 +76,13 @@ std::optional<WaitPolicy> parse_wait_policy(std::string_view name) noexcept {
        {WaitPolicy::kSleep, WaitPolicy::kSleepSpin, WaitPolicy::kSpin, WaitPolicy::kAdaptive})
     if (name == wait_policy_name(p)) return p;
   return std::nullopt;
+}
+
+timespec to_timespec(std::int64_t ns) noexcept {
+  timespec ts;
+  ts.tv_sec = static_cast<time_t>(ns / 1000000000LL);
+  ts.tv_nsec = static_cast<long>(ns % 1000000000LL);
+  return ts;
 }
 
 std::int64_t mono_ns() noexcept {

@@ -29,13 +29,6 @@
 namespace af {
 namespace {
 
-timespec to_timespec(std::int64_t ns) noexcept {
-  timespec ts;
-  ts.tv_sec = static_cast<time_t>(ns / 1000000000LL);
-  ts.tv_nsec = static_cast<long>(ns % 1000000000LL);
-  return ts;
-}
-
 // scene requests from the haptic thread to the scene builder
 struct SceneRequest {
   bool reset = true;  // true: rebuild the current scenario; false: switch

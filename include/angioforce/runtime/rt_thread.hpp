@@ -18,6 +18,8 @@
 #include <string_view>
 #include <vector>
 
+#include <time.h>
+
 namespace af {
 
 /// How the haptic thread waits for its next deadline.
@@ -37,6 +39,8 @@ std::optional<WaitPolicy> parse_wait_policy(std::string_view name) noexcept;
 
 /// [ns] CLOCK_MONOTONIC.
 std::int64_t mono_ns() noexcept;
+/// A duration or a CLOCK_MONOTONIC time [ns] as a timespec (for clock_nanosleep, ppoll).
+timespec to_timespec(std::int64_t ns) noexcept;
 
 /// The CPUs this process may run on (sched_getaffinity of the calling thread), ascending.
 std::vector<int> allowed_cpus();
