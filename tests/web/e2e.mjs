@@ -190,9 +190,21 @@ try {
   await page.screenshot({ path: path.join(out, 'page-start.png') });
 
   // canvases not blank
-  const s3 = pixelStats(await page.locator('#canvas3d canvas').screenshot({ path: path.join(out, 'view3d.png') }));
+  // an element's pixels, cut from a page screenshot: a locator screenshot first waits for the
+  // element to be stable over animation frames, which a loaded machine can delay past its timeout
+  const shotOf = async (selector, file) => {
+    const box = await page.evaluate((sel) => {
+      const el = document.querySelector(sel);
+      if (!el) return null;
+      const r = el.getBoundingClientRect();
+      return { x: r.left + window.scrollX, y: r.top + window.scrollY, width: r.width, height: r.height };
+    }, selector);
+    if (!box || !(box.width > 0 && box.height > 0)) throw new Error(`${selector} has no box on the page`);
+    return page.screenshot({ path: path.join(out, file), clip: box, fullPage: true });
+  };
+  const s3 = pixelStats(await shotOf('#canvas3d canvas', 'view3d.png'));
   check(s3.variance > 20 && s3.nonBackground > 0.02, `3D view is not blank (luminance variance ${s3.variance.toFixed(1)}, ${(100 * s3.nonBackground).toFixed(1)} % off the background)`);
-  const sf = pixelStats(await page.locator('#fluoro-canvas').screenshot({ path: path.join(out, 'fluoro.png') }));
+  const sf = pixelStats(await shotOf('#fluoro-canvas', 'fluoro.png'));
   check(sf.variance > 20 && sf.nonBackground > 0.2, `fluoroscopy view is not blank (luminance variance ${sf.variance.toFixed(1)}, ${(100 * sf.nonBackground).toFixed(1)} % off the background)`);
 
   // hold the up arrow for 1 s
@@ -222,7 +234,7 @@ try {
   // C-arm angle changes the projection
   await page.locator('#lao').fill('40');
   await sleep(300);
-  await page.locator('#fluoro-canvas').screenshot({ path: path.join(out, 'fluoro-lao40.png') });
+  await shotOf('#fluoro-canvas', 'fluoro-lao40.png');
 
   // stop: the report with its metrics
   await page.locator('#btn-stop').click();
