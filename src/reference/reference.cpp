@@ -98,6 +98,27 @@ struct ReferenceSim::Impl {
   int slide_qpos = 0, roll_qpos = 0, tip_site = 0;
   Vec3 tip_force = Vec3::Zero();
   int bad_qacc_seen = 0;
+
+  /// Calls fn(contact, force[6] in the contact frame (normal first), wire segment or -1, stiff
+  /// wall?, depth [m]) for each contact of the wire with a wall; sheath contacts are skipped.
+  template <class Fn>
+  void for_each_wall_contact(Fn&& fn) const {
+    const mjModel* mm = model.get();
+    mjData* d = data.get();
+    for (int ci = 0; ci < d->ncon; ++ci) {
+      const mjContact& con = d->contact[ci];
+      const GeomKind k1 = geom_kind[static_cast<std::size_t>(con.geom1)];
+      const GeomKind k2 = geom_kind[static_cast<std::size_t>(con.geom2)];
+      const GeomKind wall = k1 == GeomKind::kWire ? k2 : k1;
+      const int wire = k1 == GeomKind::kWire ? con.geom1 : con.geom2;
+      if (wall != GeomKind::kSoftWall && wall != GeomKind::kStiffWall) continue;
+      mjtNum f[6];
+      mj_contactForce(mm, d, ci, f);
+      const bool stiff = wall == GeomKind::kStiffWall;
+      fn(con, f, body_segment[static_cast<std::size_t>(mm->geom_bodyid[wire])], stiff,
+         -con.dist + (stiff ? max_deformation : 0.0));
+    }
+  }
 };
 
 ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double max_insertion,
@@ -191,28 +212,19 @@ Vec3 ReferenceSim::tip_position() const {
 
 std::vector<ReferenceContact> ReferenceSim::contacts() const {
   const Impl& s = *impl_;
-  const mjModel* mm = s.model.get();
-  mjData* d = s.data.get();
   std::vector<ReferenceContact> out;
-  for (int ci = 0; ci < d->ncon; ++ci) {
-    const mjContact& con = d->contact[ci];
-    const GeomKind k1 = s.geom_kind[static_cast<std::size_t>(con.geom1)];
-    const GeomKind k2 = s.geom_kind[static_cast<std::size_t>(con.geom2)];
-    const GeomKind wall = k1 == GeomKind::kWire ? k2 : k1;
-    const int wire_geom = k1 == GeomKind::kWire ? con.geom1 : con.geom2;
-    if (wall != GeomKind::kSoftWall && wall != GeomKind::kStiffWall) continue;
-    mjtNum f[6];
-    mj_contactForce(mm, d, ci, f);
-    ReferenceContact c;
-    c.segment = s.body_segment[static_cast<std::size_t>(mm->geom_bodyid[wire_geom])];
-    c.position = Vec3(con.pos[0], con.pos[1], con.pos[2]);
-    c.normal = Vec3(con.frame[0], con.frame[1], con.frame[2]);
-    c.stiff = wall == GeomKind::kStiffWall;
-    c.depth = -con.dist + (c.stiff ? s.max_deformation : 0.0);
-    c.normal_force = std::abs(f[0]);
-    c.friction_force = con.dim >= 3 ? std::hypot(f[1], f[2]) : 0.0;
-    out.push_back(c);
-  }
+  s.for_each_wall_contact(
+      [&](const mjContact& con, const mjtNum* f, int seg, bool stiff, double depth) {
+        ReferenceContact c;
+        c.segment = seg;
+        c.position = Vec3(con.pos[0], con.pos[1], con.pos[2]);
+        c.normal = Vec3(con.frame[0], con.frame[1], con.frame[2]);
+        c.stiff = stiff;
+        c.depth = depth;
+        c.normal_force = std::abs(f[0]);
+        c.friction_force = con.dim >= 3 ? std::hypot(f[1], f[2]) : 0.0;
+        out.push_back(c);
+      });
   return out;
 }
 
@@ -379,22 +391,13 @@ StepReport ReferenceSim::step(const DeviceInput& input) {
   rep.f_viscous = nan;
   rep.f_fused = nan;
   std::fill(s.touched.begin(), s.touched.end(), 0);
-  for (int ci = 0; ci < d->ncon; ++ci) {
-    const mjContact& con = d->contact[ci];
-    const GeomKind k1 = s.geom_kind[static_cast<std::size_t>(con.geom1)];
-    const GeomKind k2 = s.geom_kind[static_cast<std::size_t>(con.geom2)];
-    const GeomKind wall = k1 == GeomKind::kWire ? k2 : k1;
-    const int wire_geom = k1 == GeomKind::kWire ? con.geom1 : con.geom2;
-    if (wall != GeomKind::kSoftWall && wall != GeomKind::kStiffWall) continue;
-    mjtNum f[6];
-    mj_contactForce(mm, d, ci, f);  // contact frame: normal first
-    rep.f_collision += std::abs(f[0]);
-    if (con.dim >= 3) rep.f_friction += std::hypot(f[1], f[2]);
-    const double depth = -con.dist + (wall == GeomKind::kStiffWall ? s.max_deformation : 0.0);
-    rep.max_deformation = std::max(rep.max_deformation, depth);
-    const int seg = s.body_segment[static_cast<std::size_t>(mm->geom_bodyid[wire_geom])];
-    if (seg >= 0) s.touched[static_cast<std::size_t>(seg)] = 1;
-  }
+  s.for_each_wall_contact(
+      [&](const mjContact& con, const mjtNum* f, int seg, bool /*stiff*/, double depth) {
+        rep.f_collision += std::abs(f[0]);
+        if (con.dim >= 3) rep.f_friction += std::hypot(f[1], f[2]);
+        rep.max_deformation = std::max(rep.max_deformation, depth);
+        if (seg >= 0) s.touched[static_cast<std::size_t>(seg)] = 1;
+      });
   rep.contacts = static_cast<int>(std::count(s.touched.begin(), s.touched.end(), 1));
   if (rep.max_deformation > s.max_deformation) rep.events |= kEventExcessiveDeformation;
   rep.f_sum = rep.f_collision + rep.f_friction;
