@@ -2,7 +2,10 @@
 # and runs it with mono against the built libangioforce.so, next to a trace written by the CLI.
 # Prints "SKIP: ..." (ctest SKIP_REGULAR_EXPRESSION) when Mono is not installed
 # (scripts/install-deps.sh test installs mono-devel).
-#   cmake -DCLI=... -DLIBDIR=... -DSOURCE_DIR=... -DWORK_DIR=... -P this
+#   cmake -DCLI=... -DLIBDIR=... -DSOURCE_DIR=... -DWORK_DIR=... [-DPRELOAD=...] -P this
+# PRELOAD (sanitized builds): Mono is not sanitized, so it runs with the sanitizer runtime
+# preloaded; leak detection is off for it, as Mono's own runtime does not free at exit (the C
+# tests check the library for leaks).
 find_program(MCS mcs)
 find_program(MONO mono)
 if(NOT MCS OR NOT MONO)
@@ -32,5 +35,9 @@ if(at LESS 0)
 endif()
 run(${MCS} -nologo -warnaserror+ -target:library -out:${WORK_DIR}/Sample.dll ${runtime}
     ${SOURCE_DIR}/tests/capi/unity_stub/UnityEngine.cs ${sample})
-run(${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${LIBDIR} ${MONO} --debug ${WORK_DIR}/ConsoleTest.exe
+set(preload_env)
+if(PRELOAD)
+  set(preload_env "LD_PRELOAD=${PRELOAD}" ASAN_OPTIONS=detect_leaks=0)
+endif()
+run(${CMAKE_COMMAND} -E env LD_LIBRARY_PATH=${LIBDIR} ${preload_env} ${MONO} --debug ${WORK_DIR}/ConsoleTest.exe
     ${WORK_DIR}/bend.csv)

@@ -1,7 +1,10 @@
 # Installs the build tree into a fresh temporary prefix and builds examples/ (a C and a C++
 # consumer) against that installed tree only: once through find_package(angioforce), once with
 # pkg-config; runs both, and checks the library's SONAME.
-#   cmake -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... -DGENERATOR=... -DABI=... -P this
+#   cmake -DBUILD_DIR=... -DSOURCE_DIR=... -DWORK_DIR=... -DGENERATOR=... -DABI=...
+#         [-DPRELOAD="libasan.so libstdc++.so"] -P this
+# PRELOAD (sanitized builds): the consumers are not sanitized themselves, so they run with the
+# sanitizer runtime preloaded to load the sanitized library.
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   if(NOT rc EQUAL 0)
@@ -9,6 +12,11 @@ function(run)
   endif()
   set(last_out "${out}" PARENT_SCOPE)
 endfunction()
+
+set(consumer_env)
+if(PRELOAD)
+  set(consumer_env ${CMAKE_COMMAND} -E env "LD_PRELOAD=${PRELOAD}")
+endif()
 
 file(REMOVE_RECURSE ${WORK_DIR})
 set(prefix ${WORK_DIR}/prefix)
@@ -30,11 +38,11 @@ endif()
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/examples -B ${WORK_DIR}/examples -G ${GENERATOR}
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/examples)
-run(${CMAKE_COMMAND} -E chdir ${WORK_DIR} ${WORK_DIR}/examples/c_consumer bend 2000)
+run(${CMAKE_COMMAND} -E chdir ${WORK_DIR} ${consumer_env} ${WORK_DIR}/examples/c_consumer bend 2000)
 if(NOT last_out MATCHES "bend: 2000 steps")
   message(FATAL_ERROR "c_consumer said:\n${last_out}")
 endif()
-run(${CMAKE_COMMAND} -E chdir ${WORK_DIR} ${WORK_DIR}/examples/cpp_consumer bend 2000)
+run(${CMAKE_COMMAND} -E chdir ${WORK_DIR} ${consumer_env} ${WORK_DIR}/examples/cpp_consumer bend 2000)
 if(NOT last_out MATCHES "bend: 2000 steps")
   message(FATAL_ERROR "cpp_consumer said:\n${last_out}")
 endif()
@@ -47,7 +55,7 @@ string(STRIP "${last_out}" flags)
 separate_arguments(flags UNIX_COMMAND "${flags}")
 run(cc -std=c99 -Wall -Werror -o ${WORK_DIR}/c_pkgconfig ${SOURCE_DIR}/examples/c/main.c ${flags}
     -Wl,-rpath,${prefix}/lib)
-run(${WORK_DIR}/c_pkgconfig bend 100)
+run(${consumer_env} ${WORK_DIR}/c_pkgconfig bend 100)
 if(NOT last_out MATCHES "bend: 100 steps")
   message(FATAL_ERROR "c_pkgconfig said:\n${last_out}")
 endif()
