@@ -218,14 +218,23 @@ TEST(Recorder, KillNineLeavesAFileThatReplaysUpToTheLastCompleteTick) {
     }
     _exit(0);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  // kill it once it has recorded over 500 ticks (about 0.5 s of a session; slower under a
+  // sanitizer or on a loaded machine, hence polled, for at most 30 s)
+  for (int i = 0; i < 300; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    try {
+      if (std::filesystem::exists(path) && replay_recording(path).steps > 500u) break;
+    } catch (const std::exception&) {
+      // the header is not written yet
+    }
+  }
   ASSERT_EQ(kill(pid, SIGKILL), 0);
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFSIGNALED(status));
   const ReplayResult r = replay_recording(path);
   EXPECT_FALSE(r.complete);
-  EXPECT_GT(r.steps, 500u);  // ~1.5 s of ticks, minus start-up
+  EXPECT_GT(r.steps, 500u);
   EXPECT_EQ(r.mismatches, 0u);
   // cut the file in the middle of a record: still readable up to the record before
   const auto size = std::filesystem::file_size(path);
