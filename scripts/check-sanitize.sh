@@ -20,9 +20,11 @@ cmake -S . -B "$build-asan" "${common[@]}" -DAF_SANITIZE=ON "${extra[@]}"
 cmake --build "$build-asan" -j "$jobs"
 built=$(date +%s)
 # the fuzz tests have their own sanitized build; everything else runs here
+# a failing half does not stop the other: both report, and the script fails at the end
+failed=()
 (cd "$build-asan" &&
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --output-on-failure -j "$jobs" -LE fuzz)
+    ctest --output-on-failure -j "$jobs" -LE fuzz) || failed+=("ASan+UBSan suite")
 asan_done=$(date +%s)
 
 tsan_tests=(runtime_lockfree_test runtime_safety_test runtime_session_test
@@ -32,8 +34,13 @@ cmake --build "$build-tsan" -j "$jobs" --target "${tsan_tests[@]}"
 tsan_built=$(date +%s)
 for t in "${tsan_tests[@]}"; do
   echo "== TSan: $t"
-  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 "$build-tsan/bin/$t"
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 "$build-tsan/bin/$t" || failed+=("TSan $t")
 done
 end=$(date +%s)
 echo "check-sanitize: ASan+UBSan build $((built - start)) s, suite $((asan_done - built)) s;" \
   "TSan build $((tsan_built - asan_done)) s, tests $((end - tsan_built)) s; total $((end - start)) s"
+if ((${#failed[@]})); then
+  echo "check-sanitize: FAILED: ${failed[*]}" >&2
+  exit 1
+fi
+echo "check-sanitize: passed"
