@@ -26,6 +26,8 @@ struct EmuArgs {
   double max_force = 10.0;
   double max_torque = 0.1;
   double tail = 0.2;
+  int protocol = 1;
+  int channels = 1;
 };
 
 void emulate(const EmuArgs& a) {
@@ -35,6 +37,12 @@ void emulate(const EmuArgs& a) {
   o.tail = a.tail;
   o.caps.max_force = a.max_force;
   o.caps.max_torque = a.max_torque;
+  o.version = a.protocol;
+  o.channels = a.channels;
+  for (auto& k : o.channel_caps) {
+    k.max_force = a.max_force;
+    k.max_torque = a.max_torque;
+  }
   o.faults = parse_faults(a.faults);
   if (!a.trajectory.empty())
     o.trajectory = load_trajectory_csv(a.trajectory);
@@ -72,8 +80,10 @@ void emulate(const EmuArgs& a) {
   const EmulatorStats& s = emu.stats();
   if (!a.log.empty()) write_force_log_csv(a.log, emu.force_log());
   std::fprintf(stderr,
-               "emulator: %llu samples sent, %llu faulted on purpose, %llu handshakes, %llu force "
-               "commands received, %llu need-hello, %llu frames from the host dropped\n",
+               "emulator: protocol version %u%s, %llu samples sent, %llu faulted on purpose, %llu "
+               "handshakes, %llu force commands received, %llu need-hello, %llu frames from the "
+               "host dropped\n",
+               static_cast<unsigned>(s.version), s.fell_back ? " (fell back from 2)" : "",
                static_cast<unsigned long long>(s.samples_sent),
                static_cast<unsigned long long>(s.samples_faulted),
                static_cast<unsigned long long>(s.handshakes),
@@ -96,7 +106,7 @@ void register_emulate_device(CLI::App& app) {
   cmd->add_option("--log", a->log, "write the received force commands to this CSV");
   cmd->add_option("--fault", a->faults,
                   "faults at playback times: stop@2.0,resume@2.5,garbage@3.0,drop@3.2:10,"
-                  "crc@t,version@t,truncate@t,range@t,hellospam@t:ms,repeatseq@t");
+                  "crc@t,version@t,truncate@t,range@t,hellospam@t:ms,repeatseq@t,channels@t:n");
   cmd->add_option("--rate", a->rate, "motion sample rate [Hz]")->capture_default_str();
   cmd->add_option("--speed", a->speed, "[m/s] push speed without --trajectory")
       ->capture_default_str();
@@ -105,6 +115,14 @@ void register_emulate_device(CLI::App& app) {
   cmd->add_option("--max-torque", a->max_torque, "declared max torque [N m]")
       ->capture_default_str();
   cmd->add_option("--tail", a->tail, "[s] to keep listening after the last sample")
+      ->capture_default_str();
+  cmd->add_option("--protocol", a->protocol,
+                  "protocol version of the hello: 1, or 2 (N channels; falls back to 1 against a "
+                  "version 1 host)")
+      ->capture_default_str();
+  cmd->add_option("--channels", a->channels,
+                  "instrument channels, 1..3 (version 2; channel 0 plays the trajectory, the "
+                  "others hold still)")
       ->capture_default_str();
   cmd->callback([a] { emulate(*a); });
 }

@@ -212,14 +212,17 @@ void run_command(RunArgs& a) {
   if (o.device != "virtual") {
     const LinkStats l = session.link_stats();
     spdlog::info(
-        "link: {} samples accepted, {} handshakes, {} watchdog trips, {} frames dropped "
+        "link: protocol version {}, {} channel(s); {} samples accepted, {} handshakes, {} watchdog "
+        "trips, {} frames dropped "
         "(crc {}, version {}, length {}, type {}, payload {}, out of range {}), "
         "{} garbage bytes, {} sequence gaps, {} repeated and {} stale sequence numbers, "
         "{} repeated samples dropped, {} hellos ({} acknowledged), {} forces sent",
-        l.motion_accepted, l.handshakes, l.watchdog_trips, l.frames_dropped(), l.decoder.bad_crc,
+        static_cast<unsigned>(l.version), static_cast<unsigned>(l.channels), l.motion_accepted,
+        l.handshakes, l.watchdog_trips, l.frames_dropped(), l.decoder.bad_crc,
         l.decoder.bad_version, l.decoder.bad_length, l.decoder.unknown_type, l.bad_payload,
         l.out_of_range, l.decoder.bytes_skipped, l.sequence_gaps, l.sequence_repeats,
         l.sequence_stale, l.motion_repeated, l.hellos, l.hello_acks, l.forces_sent);
+    if (l.last_reject) spdlog::info("link: last rejected frame: {}", l.last_reject);
   }
   spdlog::info("metrics: {}", format_metrics(session.metrics()));
   if (!o.record_path.empty()) {

@@ -54,6 +54,7 @@ constexpr FaultName kFaultNames[] = {
     {"range", EmulatorFault::Kind::kOutOfRange},
     {"hellospam", EmulatorFault::Kind::kHelloSpam},
     {"repeatseq", EmulatorFault::Kind::kRepeatSequence},
+    {"channels", EmulatorFault::Kind::kWrongChannels},
 };
 
 }  // namespace
@@ -68,7 +69,7 @@ std::vector<EmulatorFault> parse_faults(const std::string& spec) {
     const auto bad = [&](const std::string& why) {
       return std::invalid_argument("--fault item '" + item + "': " + why +
                                    " (expected kind@seconds[:count], kinds: stop resume garbage "
-                                   "drop crc version truncate range hellospam repeatseq)");
+                                   "drop crc version truncate range hellospam repeatseq channels)");
     };
     const auto at = item.find('@');
     if (at == std::string::npos) throw bad("missing '@'");
@@ -121,12 +122,29 @@ proto::Hello default_emulator_caps() {
   return h;
 }
 
+proto::ChannelCaps default_emulator_channel_caps() {
+  return proto::to_v2(default_emulator_caps()).channel[0];
+}
+
 DeviceEmulator::DeviceEmulator(std::unique_ptr<Transport> port, EmulatorOptions options)
     : port_(std::move(port)), opt_(std::move(options)) {
   validate(opt_.trajectory);
+  for (const Trajectory& t : opt_.channel_trajectories) validate(t);
   if (!(opt_.rate > 0 && opt_.rate <= 100000))
     throw std::invalid_argument("emulator rate " + std::to_string(opt_.rate) +
                                 " Hz must be in (0, 100000]");
+  if (opt_.version != 1 && opt_.version != 2)
+    throw std::invalid_argument("emulator protocol version " + std::to_string(opt_.version) +
+                                " must be 1 or 2");
+  if (opt_.channels < 1 || opt_.channels > proto::kMaxChannels ||
+      (opt_.version == 1 && opt_.channels != 1))
+    throw std::invalid_argument("emulator channel count " + std::to_string(opt_.channels) +
+                                " must be 1 for version 1 and 1..3 for version 2");
+  if (opt_.channel_trajectories.size() + 1 > static_cast<std::size_t>(opt_.channels))
+    throw std::invalid_argument("emulator: " + std::to_string(opt_.channel_trajectories.size()) +
+                                " channel trajectories for " + std::to_string(opt_.channels) +
+                                " channels (at most channels - 1: channel 0 plays the trajectory)");
+  if (opt_.fallback_after < 0) throw std::invalid_argument("emulator fallback_after must be >= 0");
 }
 
 bool DeviceEmulator::run(const std::atomic<bool>* stop) {
@@ -135,6 +153,7 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
   const std::int64_t n_samples =
       std::max<std::int64_t>(1, std::llround((opt_.trajectory.t.back() - t_first) * opt_.rate));
   samples_.reserve(static_cast<std::size_t>(n_samples));
+  samples_all_.reserve(static_cast<std::size_t>(n_samples));
   log_.reserve(static_cast<std::size_t>(n_samples) + 1024);
 
   // per-sequence bookkeeping to attribute force commands to samples and measure latency
@@ -144,6 +163,15 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
   proto::FrameDecoder decoder;
   std::uint16_t seq = 0;
   bool connected = false, playing = false, stopped = false;
+  // the version spoken: the configured one, or 1 after a fall-back
+  int speak = opt_.version;
+  bool host_heard = false;  // a version 1 frame came from the host
+  int unanswered = 0;       // hellos sent since then without an ack
+  proto::HelloV2 hello_v2;
+  hello_v2.name = opt_.caps.name;
+  hello_v2.n_channels = static_cast<std::uint8_t>(opt_.channels);
+  hello_v2.channel = opt_.channel_caps;
+  int wrong_channels = 0;
   std::int64_t j = 0;  // playback tick
   std::size_t next_fault = 0;
   int drop = 0, bad_crc = 0, bad_version = 0, truncate = 0, out_of_range = 0;
@@ -165,26 +193,55 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
       if (n <= 0) break;
       const double t_rx = mono_now();
       decoder.push(buf, static_cast<std::size_t>(n), [&](const proto::Frame& f) {
+        if (f.version == proto::kVersion) {
+          ++stats_.frames_v1_received;
+          host_heard = true;
+        } else {
+          ++stats_.frames_v2_received;
+        }
         switch (f.type) {
-          case proto::MsgType::kHelloAck:
-            if (!stopped && !connected) {
+          case proto::MsgType::kHelloAck: {
+            // an ack of the version this device speaks (and, in v2, of all its channels)
+            bool ok = false;
+            if (f.version == proto::kVersion) {
+              proto::HelloAck a;
+              ok = speak == 1 && proto::parse_hello_ack(f.payload, a);
+            } else {
+              proto::HelloAckV2 a;
+              ok = speak == 2 && proto::parse_hello_ack_v2(f.payload, a) &&
+                   a.n_channels == opt_.channels;
+            }
+            if (ok && !stopped && !connected) {
               connected = true;
               playing = true;
+              unanswered = 0;
               ++stats_.handshakes;
               stats_.connected_once = true;
+              stats_.version = f.version;
             }
             break;
+          }
           case proto::MsgType::kForce: {
-            proto::Force fc;
-            if (!proto::parse_force(f.payload, fc)) break;
             ForceLogEntry e;
+            if (f.version == proto::kVersion) {
+              proto::Force fc;
+              if (!proto::parse_force(f.payload, fc)) break;
+              e.answered_sequence = fc.answered_sequence;
+              e.channel[0] = {fc.force, fc.torque, fc.flags};
+            } else {
+              proto::ForceV2 fc;
+              if (!proto::parse_force_v2(f.payload, fc)) break;
+              e.answered_sequence = fc.answered_sequence;
+              e.n_channels = fc.n_channels;
+              e.channel = fc.channel;
+            }
+            e.version = f.version;
             e.t = t_rx - t0;
-            e.answered_sequence = fc.answered_sequence;
-            e.sample_index = sent_index[fc.answered_sequence];
-            e.force = fc.force;
-            e.torque = fc.torque;
-            e.flags = fc.flags;
-            e.latency = t_rx - sent_time[fc.answered_sequence];
+            e.sample_index = sent_index[e.answered_sequence];
+            e.force = e.channel[0].force;
+            e.torque = e.channel[0].torque;
+            e.flags = e.channel[0].flags;
+            e.latency = t_rx - sent_time[e.answered_sequence];
             log_.push_back(e);
             ++stats_.forces_received;
             break;
@@ -260,20 +317,33 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
           case EmulatorFault::Kind::kOutOfRange:
             out_of_range += f.count;
             break;
+          case EmulatorFault::Kind::kWrongChannels:
+            wrong_channels += f.count;
+            break;
         }
       }
+      // (`handshake`: a hello that asks for an ack; the spam's hellos do not count)
+      const auto say_hello = [&](bool handshake) {
+        // a version 2 device that a version 1 host keeps ignoring falls back to version 1
+        if (speak == 2 && opt_.fallback_after > 0 && unanswered >= opt_.fallback_after) {
+          speak = 1;
+          stats_.fell_back = true;
+        }
+        send(frame, speak == 2 ? proto::encode_hello_v2(hello_v2, seq++, frame)
+                               : proto::encode_hello(opt_.caps, seq++, frame));
+        ++stats_.hellos_sent;
+        if (handshake && host_heard) ++unanswered;
+      };
       if (!stopped && spam_ms > 0) {
         // motion is gone, hellos keep coming
         if (now - last_spam >= 1e-3 * spam_ms - 1e-6) {
-          send(frame, proto::encode_hello(opt_.caps, seq++, frame));
-          ++stats_.hellos_sent;
+          say_hello(false);
           last_spam = now;
         }
       } else if (!stopped && !connected) {
         // handshake: hello until acknowledged
         if (now - last_hello >= opt_.hello_interval) {
-          send(frame, proto::encode_hello(opt_.caps, seq++, frame));
-          ++stats_.hellos_sent;
+          say_hello(true);
           last_hello = now;
         }
       } else if (!stopped && playing && j < n_samples) {
@@ -288,15 +358,42 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
             static_cast<std::uint32_t>(static_cast<std::uint64_t>(std::llround((now - t0) * 1e6)));
         m.insertion = in.insertion;
         m.rotation = in.rotation;
+        // every channel (version 2): channel 0 the trajectory, the others theirs or still
+        proto::MotionV2 mv;
+        mv.device_time_us = m.device_time_us;
+        mv.n_channels = static_cast<std::uint8_t>(speak == 2 ? opt_.channels : 1);
+        mv.channel[0] = {m.insertion, m.rotation};
+        for (int c = 1; c < mv.n_channels; ++c) {
+          const proto::ChannelCaps& k = opt_.channel_caps[static_cast<std::size_t>(c)];
+          DeviceInput ci{0.0, 0.0};
+          if (static_cast<std::size_t>(c) <= opt_.channel_trajectories.size())
+            ci = opt_.channel_trajectories[static_cast<std::size_t>(c - 1)].at(tt);
+          mv.channel[static_cast<std::size_t>(c)] = {
+              std::clamp(ci.insertion, k.insertion_min, k.insertion_max),
+              std::clamp(ci.rotation, k.rotation_min, k.rotation_max)};
+        }
         if (out_of_range > 0) {
+          // (the last channel, so that a version 2 host must check every channel)
           m.insertion = opt_.caps.insertion_max + 1.0;
+          const int c = mv.n_channels - 1;
+          mv.channel[static_cast<std::size_t>(c)].insertion =
+              (speak == 2 ? opt_.channel_caps[static_cast<std::size_t>(c)].insertion_max
+                          : opt_.caps.insertion_max) +
+              1.0;
         }
         // (a stuck counter sends the previous frame's number again)
         const std::uint16_t s =
             repeat_sequence && j > 0 ? static_cast<std::uint16_t>(seq - 1) : seq++;
-        std::size_t n = proto::encode_motion(m, s, frame);
+        std::size_t n =
+            speak == 2 ? proto::encode_motion_v2(mv, s, frame) : proto::encode_motion(m, s, frame);
         bool damaged = true;
-        if (drop > 0) {
+        if (wrong_channels > 0) {
+          // another channel count than declared (1 -> 2 -> 3 -> 1), always a version 2 frame
+          --wrong_channels;
+          proto::MotionV2 w = mv;
+          w.n_channels = static_cast<std::uint8_t>(speak == 2 ? opt_.channels % 3 + 1 : 1);
+          n = proto::encode_motion_v2(w, s, frame);
+        } else if (drop > 0) {
           --drop;
           n = 0;
         } else if (bad_crc > 0) {
@@ -304,7 +401,7 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
           frame[n - 1] ^= 0x5A;
         } else if (bad_version > 0) {
           --bad_version;
-          frame[2] = proto::kVersion + 1;
+          frame[2] = proto::kVersion2 + 1;  // a version no host speaks
           const std::uint16_t c = proto::crc16(frame + 2, n - 4);
           frame[n - 2] = static_cast<std::uint8_t>(c);
           frame[n - 1] = static_cast<std::uint8_t>(c >> 8);
@@ -324,6 +421,7 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
         } else {
           ++stats_.samples_sent;
           samples_.push_back(m);
+          samples_all_.push_back(mv);
         }
       }
       if (playing) {
@@ -346,13 +444,28 @@ bool DeviceEmulator::run(const std::atomic<bool>* stop) {
 
 void write_force_log_csv(const std::string& path, const std::vector<ForceLogEntry>& log) {
   OutputFile f(path);  // atomic, never over a device or FIFO (docs/output-files.md)
-  f.write("t,answered_sequence,sample_index,force,torque,flags,latency\n");
-  char line[256];
+  // the columns of channels 1 and 2 only when some command had them (version 1: as before)
+  int channels = 1;
+  for (const auto& e : log) channels = std::max<int>(channels, e.n_channels);
+  channels = std::min(channels, proto::kMaxChannels);
+  std::string head = "t,answered_sequence,sample_index,force,torque,flags,latency";
+  for (int c = 1; c < channels; ++c) {
+    const std::string k = std::to_string(c);
+    head += ",force_" + k + ",torque_" + k + ",flags_" + k;
+  }
+  f.write(head + "\n");
+  char line[512];
   for (const auto& e : log) {
-    const int n = std::snprintf(line, sizeof line, "%.9f,%u,%lld,%.17g,%.17g,%u,%.9f\n", e.t,
-                                e.answered_sequence, static_cast<long long>(e.sample_index),
-                                e.force, e.torque, e.flags, e.latency);
-    f.write(std::string_view(line, static_cast<std::size_t>(std::clamp(n, 0, 255))));
+    int n = std::snprintf(line, sizeof line, "%.9f,%u,%lld,%.17g,%.17g,%u,%.9f", e.t,
+                          e.answered_sequence, static_cast<long long>(e.sample_index), e.force,
+                          e.torque, e.flags, e.latency);
+    for (int c = 1; c < channels && n > 0 && n < 400; ++c) {
+      const proto::ChannelForce& k = e.channel[static_cast<std::size_t>(c)];
+      n += std::snprintf(line + n, sizeof line - static_cast<std::size_t>(n), ",%.17g,%.17g,%u",
+                         k.force, k.torque, k.flags);
+    }
+    if (n > 0 && n < 510) line[n++] = '\n';
+    f.write(std::string_view(line, static_cast<std::size_t>(std::clamp(n, 0, 511))));
   }
   f.commit();
 }

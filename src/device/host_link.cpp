@@ -11,6 +11,7 @@
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
+#include <string>
 
 #include "angioforce/device/protocol.hpp"
 
@@ -49,19 +50,40 @@ class HostTransport final : public Transport {
     decoder_.push(buf, n, [&](const proto::Frame& f) {
       switch (f.type) {
         case proto::MsgType::kHelloAck: {
-          proto::HelloAck ack;
-          if (proto::parse_hello_ack(f.payload, ack)) {
+          std::uint32_t rate = 0;
+          bool ok = false;
+          if (f.version == proto::kVersion) {
+            proto::HelloAck ack;
+            ok = !v2() && proto::parse_hello_ack(f.payload, ack);
+            rate = ack.rate_hz;
+          } else {
+            proto::HelloAckV2 ack;
+            ok = v2() && proto::parse_hello_ack_v2(f.payload, ack) &&
+                 ack.n_channels == raw_->config().channels;
+            rate = ack.rate_hz;
+          }
+          if (ok) {
             connected_ = true;
-            if (ack.rate_hz != rate_hz_ && ack.rate_hz > 0) arm(ack.rate_hz);
+            if (rate != rate_hz_ && rate > 0) arm(rate);
           }
           break;
         }
         case proto::MsgType::kForce: {
-          proto::Force fc;
-          if (proto::parse_force(f.payload, fc)) {
-            force_.force = fc.force;
-            force_.torque = fc.torque;
-            force_.flags = fc.flags;
+          proto::ForceV2 fc;
+          bool ok = false;
+          if (f.version == proto::kVersion) {
+            proto::Force f1;
+            ok = proto::parse_force(f.payload, f1);
+            fc.n_channels = 1;
+            fc.channel[0] = {f1.force, f1.torque, f1.flags};
+          } else {
+            ok = proto::parse_force_v2(f.payload, fc);
+          }
+          if (ok) {
+            force_.channel = fc.channel;
+            force_.force = fc.channel[0].force;
+            force_.torque = fc.channel[0].torque;
+            force_.flags = fc.channel[0].flags;
             ++force_.commands;
             publish();
           }
@@ -90,6 +112,8 @@ class HostTransport final : public Transport {
 
  private:
   static constexpr std::int64_t kNever = -(1LL << 62);
+
+  bool v2() const noexcept { return raw_->config().channels > 1; }
 
   void arm(std::uint32_t rate_hz) noexcept {
     rate_hz_ = rate_hz;
@@ -135,7 +159,15 @@ class HostTransport final : public Transport {
         h.insertion_max = c.insertion_max;
         h.rotation_min = c.rotation_min;
         h.rotation_max = c.rotation_max;
-        pending_len_ = proto::encode_hello(h, seq_++, pending_.data());
+        if (v2()) {
+          // every channel declares the same limits and ranges
+          proto::HelloV2 h2 = proto::to_v2(h);
+          h2.n_channels = static_cast<std::uint8_t>(c.channels);
+          for (auto& k : h2.channel) k = h2.channel[0];
+          pending_len_ = proto::encode_hello_v2(h2, seq_++, pending_.data());
+        } else {
+          pending_len_ = proto::encode_hello(h, seq_++, pending_.data());
+        }
         last_hello_ns_ = now;
       }
       return;
@@ -145,8 +177,17 @@ class HostTransport final : public Transport {
     // the samples, so the session's watchdog ramps the force to zero)
     HostLink::Motion m;
     if (!raw_->latest_motion(m) || !is_fresh(m, now)) return;
+    const auto time_us = static_cast<std::uint32_t>((now / 1000) & 0xFFFFFFFFLL);
+    if (v2()) {
+      proto::MotionV2 pm;
+      pm.device_time_us = time_us;
+      pm.n_channels = static_cast<std::uint8_t>(c.channels);
+      pm.channel = m.channel;
+      pending_len_ = proto::encode_motion_v2(pm, seq_++, pending_.data());
+      return;
+    }
     proto::Motion pm;
-    pm.device_time_us = static_cast<std::uint32_t>((now / 1000) & 0xFFFFFFFFLL);
+    pm.device_time_us = time_us;
     pm.insertion = m.insertion;
     pm.rotation = m.rotation;
     pending_len_ = proto::encode_motion(pm, seq_++, pending_.data());
@@ -166,16 +207,25 @@ class HostTransport final : public Transport {
 
 }  // namespace
 
-HostLink::HostLink(HostDeviceConfig config) : config_(config) {}
+HostLink::HostLink(HostDeviceConfig config) : config_(config) {
+  if (config_.channels < 1 || config_.channels > proto::kMaxChannels)
+    throw std::invalid_argument("host device: channels = " + std::to_string(config_.channels) +
+                                " must be 1, 2 or 3");
+}
 HostLink::~HostLink() = default;
 
 void HostLink::write_motion(double insertion, double rotation) noexcept {
-  Motion m;
-  m.insertion = insertion;
-  m.rotation = rotation;
-  m.written_ns = mono_ns();
-  m.count = ++writes_;
-  motion_.store(m);
+  write_motion(0, insertion, rotation);
+}
+
+void HostLink::write_motion(int channel, double insertion, double rotation) noexcept {
+  if (channel < 0 || channel >= config_.channels) return;
+  last_.channel[static_cast<std::size_t>(channel)] = {insertion, rotation};
+  last_.insertion = last_.channel[0].insertion;
+  last_.rotation = last_.channel[0].rotation;
+  last_.written_ns = mono_ns();
+  last_.count = ++writes_;
+  motion_.store(last_);
 }
 
 HostForce HostLink::read_force() const noexcept {

@@ -133,4 +133,36 @@ SafetyLimits combine_limits(const SafetyLimits& ours, double device_max_force,
   return l;
 }
 
+ChannelSafety::ChannelSafety(const SafetyLimits& ours)
+    : ours_(ours), f_{SafetyFilter(ours), SafetyFilter(ours), SafetyFilter(ours)} {}
+
+bool ChannelSafety::bind(int n, const std::array<double, kMaxSafetyChannels>& device_max_force,
+                         const std::array<double, kMaxSafetyChannels>& device_max_torque) noexcept {
+  n_ = std::clamp(n, 1, kMaxSafetyChannels);
+  bool ok = true;
+  for (int c = 0; c < kMaxSafetyChannels; ++c) {
+    const auto i = static_cast<std::size_t>(c);
+    if (c < n_) {
+      ok = f_[i].set_limits(combine_limits(ours_, device_max_force[i], device_max_torque[i])) && ok;
+    } else {
+      // not commanded: back to zero at once, and our own limits for a later binding
+      f_[i].reset();
+    }
+  }
+  return ok;
+}
+
+std::uint8_t ChannelSafety::apply(const std::array<double, kMaxSafetyChannels>& force,
+                                  const std::array<double, kMaxSafetyChannels>& torque, double dt,
+                                  bool active,
+                                  std::array<std::uint8_t, kMaxSafetyChannels>& flags) noexcept {
+  std::uint8_t any = 0;
+  for (int c = 0; c < kMaxSafetyChannels; ++c) {
+    const auto i = static_cast<std::size_t>(c);
+    flags[i] = c < n_ ? f_[i].apply(force[i], torque[i], dt, active) : 0;
+    any |= flags[i];
+  }
+  return any;
+}
+
 }  // namespace af

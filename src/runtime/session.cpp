@@ -29,6 +29,9 @@
 namespace af {
 namespace {
 
+// one safety filter per device channel
+static_assert(kMaxSafetyChannels == proto::kMaxChannels);
+
 // scene requests from the haptic thread to the scene builder
 struct SceneRequest {
   bool reset = true;  // true: rebuild the current scenario; false: switch
@@ -87,7 +90,7 @@ struct HapticSession::Impl {
   std::uint64_t last_generation = 0;  // builder thread
   std::string current_scenario;       // builder thread
   mutable std::mutex info_mutex;      // (never taken by the haptic thread)
-  SafetyFilter initial_safety;        // built from opt.safety by the constructor (validates)
+  ChannelSafety initial_safety;       // built from opt.safety by the constructor (validates)
   std::shared_ptr<const SceneInfo> info;
 
   // lock-free channels
@@ -169,7 +172,14 @@ struct HapticSession::Impl::HapticLoop {
   struct Command {
     LinkState link = LinkState::kVirtual;
     bool active = false;     // safety filter active (running and connected)
-    std::uint8_t flags = 0;  // safety flags (proto::kForce*)
+    std::uint8_t flags = 0;  // safety flags of channel 0 (proto::kForce*)
+    std::array<std::uint8_t, kMaxSafetyChannels> channel_flags{};  // every channel's
+  };
+  // what the engine asks of each device channel: channel i is instrument i; today's single
+  // instrument is channel 0 and the other channels get zero (docs/runtime.md "Channels")
+  struct ChannelDemand {
+    std::array<double, kMaxSafetyChannels> force{};   // [N]
+    std::array<double, kMaxSafetyChannels> torque{};  // [N m]
   };
 
   // loop stages
@@ -186,6 +196,7 @@ struct HapticSession::Impl::HapticLoop {
   void do_tick(std::int64_t now, const DeviceInput* input, std::int64_t sequence) noexcept;
   StepResult step_scene(const DeviceInput& input) noexcept;
   void update_metrics() noexcept;
+  ChannelDemand calc_demand() const noexcept;
   Command calc_command() noexcept;
   void send_command(std::int64_t now, std::int64_t sequence, const Command& cmd) noexcept;
   void publish_snapshot(double speed, const Command& cmd) noexcept;
@@ -208,11 +219,14 @@ struct HapticSession::Impl::HapticLoop {
   detail::Scene* cur_;
   RunState run_;
   UiCommand keys_{UiCommand::Type::kKeys};
-  SafetyFilter safety_;
+  ChannelSafety safety_;  // one filter per device channel
   std::uint64_t caps_seen_ = 0;
   std::uint16_t last_sequence_ = 0;
-  double last_sent_force_ = 0.0;    // [N]
-  double last_sent_torque_ = 0.0;   // [N m]
+  std::array<double, kMaxSafetyChannels> last_sent_force_{};   // [N]
+  std::array<double, kMaxSafetyChannels> last_sent_torque_{};  // [N m]
+  // the device's latest input per channel after the catch-up limit (channel 0 drives the
+  // engine; the others wait for a coaxial simulation)
+  std::array<DeviceInput, kMaxSafetyChannels> channel_input_{};
   std::int64_t last_force_tx_ = 0;  // [ns] when the last force frame went out
 
   // per-scene state (reset by adopt_scene)
@@ -368,8 +382,14 @@ void HapticSession::Impl::HapticLoop::drain_commands() noexcept {
 void HapticSession::Impl::HapticLoop::bind_device_limits() noexcept {
   if (s_.link->caps_generation() == caps_seen_) return;
   caps_seen_ = s_.link->caps_generation();
-  safety_.set_limits(
-      combine_limits(s_.opt.safety, s_.link->caps().max_force, s_.link->caps().max_torque));
+  // each channel's own declared maxima
+  const proto::HelloV2& caps = s_.link->caps();
+  std::array<double, kMaxSafetyChannels> max_force{}, max_torque{};
+  for (int c = 0; c < caps.n_channels && c < kMaxSafetyChannels; ++c) {
+    max_force[static_cast<std::size_t>(c)] = caps.channel[static_cast<std::size_t>(c)].max_force;
+    max_torque[static_cast<std::size_t>(c)] = caps.channel[static_cast<std::size_t>(c)].max_torque;
+  }
+  safety_.bind(caps.n_channels, max_force, max_torque);
 }
 
 // a scene built by the builder thread replaces the current one
@@ -395,15 +415,22 @@ void HapticSession::Impl::HapticLoop::adopt_scene() noexcept {
 // one engine step per accepted motion sample, answered at once
 void HapticSession::Impl::HapticLoop::device_cycle(std::int64_t now, bool grid) noexcept {
   bool any = false;
-  s_.link->poll(1e-9 * static_cast<double>(now), [&](const proto::Motion& m, std::uint16_t seq) {
-    // catch up with a device that jumped (e.g. it moved while the link was down)
-    DeviceInput in{m.insertion, m.rotation};
-    const DeviceInput& prev = cur_->state.input;
+  s_.link->poll(1e-9 * static_cast<double>(now), [&](const proto::MotionV2& m, std::uint16_t seq) {
+    // catch up with a device that jumped (e.g. it moved while the link was down), per channel;
+    // channel 0 from the engine's input
     const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
-    if (std::abs(in.insertion - prev.insertion) > dmax)
-      in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
-    if (std::abs(in.rotation - prev.rotation) > rmax)
-      in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
+    channel_input_[0] = cur_->state.input;
+    for (int c = 0; c < m.n_channels && c < kMaxSafetyChannels; ++c) {
+      const proto::ChannelMotion& mc = m.channel[static_cast<std::size_t>(c)];
+      DeviceInput& prev = channel_input_[static_cast<std::size_t>(c)];
+      DeviceInput in{mc.insertion, mc.rotation};
+      if (std::abs(in.insertion - prev.insertion) > dmax)
+        in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
+      if (std::abs(in.rotation - prev.rotation) > rmax)
+        in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
+      prev = in;
+    }
+    const DeviceInput in = channel_input_[0];
     last_sequence_ = seq;
     bind_device_limits();
     do_tick(now, &in, seq);
@@ -523,17 +550,28 @@ void HapticSession::Impl::HapticLoop::update_metrics() noexcept {
   s_.metrics_box.store(metrics_);
 }
 
-// the feedback force through the safety filter
-HapticSession::Impl::HapticLoop::Command HapticSession::Impl::HapticLoop::calc_command() noexcept {
-  Command cmd;
-  cmd.link = s_.device_mode ? s_.link->state() : LinkState::kVirtual;
-  cmd.active = run_ == RunState::kRunning && (!s_.device_mode || cmd.link == LinkState::kConnected);
+// the engine's demand per channel: the one instrument on channel 0, zero on the others
+HapticSession::Impl::HapticLoop::ChannelDemand HapticSession::Impl::HapticLoop::calc_demand()
+    const noexcept {
+  ChannelDemand d;
   const StepReport& r = cur_->state.report;
   double fb = r.f_fused;
   if (s_.opt.feedback == FeedbackForce::kProximal) fb = r.f_proximal;
   if (s_.opt.feedback == FeedbackForce::kHand)
     fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, cur_->model.spec.fusion);
-  cmd.flags = safety_.apply(fb, r.torque_proximal, dt_, cmd.active);
+  d.force[0] = fb;
+  d.torque[0] = r.torque_proximal;
+  return d;
+}
+
+// the feedback force through the safety filter, every channel through its own
+HapticSession::Impl::HapticLoop::Command HapticSession::Impl::HapticLoop::calc_command() noexcept {
+  Command cmd;
+  cmd.link = s_.device_mode ? s_.link->state() : LinkState::kVirtual;
+  cmd.active = run_ == RunState::kRunning && (!s_.device_mode || cmd.link == LinkState::kConnected);
+  const ChannelDemand d = calc_demand();
+  safety_.apply(d.force, d.torque, dt_, cmd.active, cmd.channel_flags);
+  cmd.flags = cmd.channel_flags[0];
   return cmd;
 }
 
@@ -543,17 +581,25 @@ HapticSession::Impl::HapticLoop::Command HapticSession::Impl::HapticLoop::calc_c
 void HapticSession::Impl::HapticLoop::send_command(std::int64_t now, std::int64_t sequence,
                                                    const Command& cmd) noexcept {
   if (!s_.device_mode) return;
-  const bool changed = safety_.force() != last_sent_force_ || safety_.torque() != last_sent_torque_;
+  bool changed = false;
+  for (int c = 0; c < safety_.channels(); ++c) {
+    const auto i = static_cast<std::size_t>(c);
+    changed = changed || safety_.channel(c).force() != last_sent_force_[i] ||
+              safety_.channel(c).torque() != last_sent_torque_[i];
+  }
   const bool refresh = s_.link->stats().handshakes > 0 && now - last_force_tx_ >= refresh_ns_;
   if (sequence < 0 && (cmd.link == LinkState::kConnected || !(changed || refresh))) return;
-  proto::Force f;
+  // every channel's command (a version 1 device gets channel 0 in a version 1 frame)
+  proto::ForceV2 f;
   f.answered_sequence = sequence >= 0 ? static_cast<std::uint16_t>(sequence) : last_sequence_;
-  f.force = safety_.force();
-  f.torque = safety_.torque();
-  f.flags = cmd.flags;
+  f.n_channels = static_cast<std::uint8_t>(safety_.channels());
+  for (int c = 0; c < kMaxSafetyChannels; ++c) {
+    const auto i = static_cast<std::size_t>(c);
+    f.channel[i] = {safety_.channel(c).force(), safety_.channel(c).torque(), cmd.channel_flags[i]};
+    last_sent_force_[i] = f.channel[i].force;
+    last_sent_torque_[i] = f.channel[i].torque;
+  }
   s_.link->send_force(f);
-  last_sent_force_ = f.force;
-  last_sent_torque_ = f.torque;
   last_force_tx_ = now;
 }
 
@@ -573,12 +619,13 @@ void HapticSession::Impl::HapticLoop::publish_snapshot(double speed, const Comma
     snap_.tip_arc_length = tip_sample_.arc_length;
   }
   snap_.weights = cur_->model.spec.fusion.w;
-  snap_.force_command = safety_.force();
-  snap_.torque_command = safety_.torque();
+  snap_.force_command = safety_.channel(0).force();
+  snap_.torque_command = safety_.channel(0).torque();
   snap_.link = cmd.link;
   snap_.run = run_;
   snap_.force_threshold = s_.opt.force_threshold;
-  snap_.force_warning = std::abs(safety_.force()) > s_.opt.force_threshold;  // what is commanded
+  snap_.force_warning =
+      std::abs(safety_.channel(0).force()) > s_.opt.force_threshold;  // what is commanded
   snap_.frames_dropped = s_.device_mode ? s_.link->stats().frames_dropped() : 0;
   snap_.excessive_deformation_events = metrics_.excessive_deformation_events;
   const int n = std::min<int>(static_cast<int>(cur_->state.x.size()), kMaxSnapshotNodes);
@@ -613,10 +660,10 @@ void HapticSession::Impl::HapticLoop::record_tick(std::int64_t now, const Device
   rec.insertion = input ? input->insertion : 0.0;
   rec.rotation = input ? input->rotation : 0.0;
   rec.report = cur_->state.report;
-  rec.force_command = safety_.force();
-  rec.torque_command = safety_.torque();
-  rec.max_force = safety_.limits().max_force;
-  rec.max_torque = safety_.limits().max_torque;
+  rec.force_command = safety_.channel(0).force();
+  rec.torque_command = safety_.channel(0).torque();
+  rec.max_force = safety_.channel(0).limits().max_force;
+  rec.max_torque = safety_.channel(0).limits().max_torque;
   if (!s_.records.push(rec)) s_.records_lost.fetch_add(1, std::memory_order_relaxed);
 }
 
@@ -799,7 +846,7 @@ HapticSession::HapticSession(SessionOptions options) : impl_(std::make_unique<Im
   Impl& s = *impl_;
   s.opt = std::move(options);
   validate_session_options(s.opt);
-  s.initial_safety = SafetyFilter(s.opt.safety);
+  s.initial_safety = ChannelSafety(s.opt.safety);
   if (s.opt.trajectory) validate(*s.opt.trajectory);
   for (const auto& [name, desc] : builtin_scenarios()) s.names.push_back(name);
 

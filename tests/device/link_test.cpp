@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <deque>
 #include <memory>
@@ -45,7 +46,8 @@ struct Fixture {
   std::shared_ptr<Pipe> pipe = std::make_shared<Pipe>();
   DeviceLink link{std::make_unique<MemTransport>(pipe)};
   std::uint16_t seq = 0;
-  std::vector<Motion> got;
+  std::vector<Motion> got;    // channel 0 of every accepted sample
+  std::vector<MotionV2> all;  // every accepted sample, all channels
   void put(const std::uint8_t* f, std::size_t n) {
     pipe->to_host.insert(pipe->to_host.end(), f, f + n);
   }
@@ -68,7 +70,11 @@ struct Fixture {
     put(f, encode_motion(m, s, f));
   }
   void poll(double now) {
-    link.poll(now, [&](const Motion& m, std::uint16_t) { got.push_back(m); });
+    link.poll(now, [&](const MotionV2& m, std::uint16_t) {
+      got.push_back(
+          Motion{m.device_time_us, m.channel[0].insertion, m.channel[0].rotation, m.buttons});
+      all.push_back(m);
+    });
   }
   // message types the host sent
   std::vector<MsgType> sent() const {
@@ -92,7 +98,7 @@ TEST(DeviceLink, HandshakeThenAcceptsMotionAndAcknowledges) {
   // acknowledged; connected from the first sample on
   EXPECT_EQ(fx.link.state(), LinkState::kHandshake);
   EXPECT_TRUE(contains(fx.sent(), MsgType::kHelloAck));
-  EXPECT_EQ(fx.link.caps().max_force, 2.0);
+  EXPECT_EQ(fx.link.caps().channel[0].max_force, 2.0);
   EXPECT_EQ(fx.link.stats().handshakes, 0u);
   for (std::uint16_t s = 1; s <= 10; ++s) fx.motion(0.001 * s, s);
   fx.poll(0.001);
@@ -323,4 +329,234 @@ TEST(DeviceLink, EveryDeviceFrameTakesASequenceNumber) {
   fx.poll(0.003);
   EXPECT_EQ(fx.link.stats().sequence_gaps, 0u);
   EXPECT_EQ(fx.got.size(), 3u);
+}
+
+// ---------------------------------------------------------------------------------------------
+// version 2: negotiation, N channels, fall-back to version 1 (docs/protocol.md §3)
+
+namespace {
+
+HelloV2 caps_v2(int n) {
+  HelloV2 h;
+  std::strcpy(h.name.data(), "coax");
+  h.n_channels = static_cast<std::uint8_t>(n);
+  for (int c = 0; c < n; ++c) {
+    ChannelCaps& k = h.channel[static_cast<std::size_t>(c)];
+    k.max_force = 1.0 + c;
+    k.max_torque = 0.01;
+    k.insertion_min = 0.0;
+    k.insertion_max = 0.5;
+    k.rotation_min = -10;
+    k.rotation_max = 10;
+  }
+  return h;
+}
+
+void hello_v2(Fixture& fx, const HelloV2& h) {
+  std::uint8_t f[kMaxFrame];
+  fx.put(f, encode_hello_v2(h, fx.seq++, f));
+}
+
+void motion_v2(Fixture& fx, int n, double ins) {
+  std::uint8_t f[kMaxFrame];
+  MotionV2 m;
+  m.n_channels = static_cast<std::uint8_t>(n);
+  for (int c = 0; c < n; ++c) m.channel[static_cast<std::size_t>(c)] = {ins * (c + 1), -0.1 * c};
+  fx.put(f, encode_motion_v2(m, fx.seq++, f));
+}
+
+// every frame the host sent, decoded
+std::vector<Frame> host_frames(const Fixture& fx, std::vector<std::vector<std::uint8_t>>& keep) {
+  keep.clear();
+  std::vector<Frame> out;
+  FrameDecoder d;
+  for (const auto& b : fx.pipe->from_host)
+    d.push(b.data(), b.size(), [&](const Frame& f) {
+      keep.emplace_back(f.payload.begin(), f.payload.end());
+      out.push_back(f);
+    });
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].payload = keep[i];
+  EXPECT_EQ(d.stats().frames_dropped(), 0u);
+  return out;
+}
+
+}  // namespace
+
+TEST(DeviceLinkV2, AThreeChannelDeviceIsAcknowledgedInVersionTwoAndStreamsEveryChannel) {
+  Fixture fx;
+  hello_v2(fx, caps_v2(3));
+  fx.poll(0.0);
+  EXPECT_EQ(fx.link.version(), kVersion2);
+  EXPECT_EQ(fx.link.channels(), 3);
+  EXPECT_EQ(fx.link.caps().channel[2].max_force, 3.0);
+  for (int i = 1; i <= 5; ++i) motion_v2(fx, 3, 0.01 * i);
+  fx.poll(0.001);
+  ASSERT_EQ(fx.all.size(), 5u);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  EXPECT_EQ(fx.all[4].n_channels, 3);
+  EXPECT_EQ(fx.all[4].channel[2].insertion, 0.05 * 3);
+  EXPECT_EQ(fx.all[4].channel[1].rotation, -0.1);
+  ForceV2 cmd;
+  cmd.answered_sequence = 5;
+  cmd.n_channels = 3;
+  cmd.channel[0] = {0.5, 0.001, 0};
+  cmd.channel[1] = {1.5, 0.0, kForceClamped};
+  cmd.channel[2] = {-2.5, -0.002, kForceSlewLimited};
+  fx.link.send_force(cmd);
+  std::vector<std::vector<std::uint8_t>> keep;
+  const auto sent = host_frames(fx, keep);
+  ASSERT_GE(sent.size(), 2u);
+  // the ack: version 2, all three channels
+  EXPECT_EQ(sent[0].type, MsgType::kHelloAck);
+  EXPECT_EQ(sent[0].version, kVersion2);
+  HelloAckV2 ack;
+  ASSERT_TRUE(parse_hello_ack_v2(sent[0].payload, ack));
+  EXPECT_EQ(ack.n_channels, 3);
+  EXPECT_EQ(ack.watchdog_ms, 50);
+  // the force: version 2, every channel as given
+  EXPECT_EQ(sent.back().type, MsgType::kForce);
+  EXPECT_EQ(sent.back().version, kVersion2);
+  ForceV2 got;
+  ASSERT_TRUE(parse_force_v2(sent.back().payload, got));
+  ASSERT_EQ(got.n_channels, 3);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(got.channel[static_cast<std::size_t>(c)].force,
+              cmd.channel[static_cast<std::size_t>(c)].force);
+    EXPECT_EQ(got.channel[static_cast<std::size_t>(c)].flags,
+              cmd.channel[static_cast<std::size_t>(c)].flags);
+  }
+}
+
+TEST(DeviceLinkV2, AVersionOneDeviceGetsVersionOneFramesByteForByte) {
+  // the same exchange as before version 2: every byte the host sends is a version 1 frame,
+  // equal to what the version 1 encoders give
+  Fixture fx;
+  fx.poll(0.0);  // a heartbeat before any hello: version 1
+  fx.hello();
+  fx.poll(0.001);
+  fx.motion(0.1, fx.seq++);
+  fx.poll(0.002);
+  ASSERT_EQ(fx.all.size(), 1u);
+  EXPECT_EQ(fx.all[0].n_channels, 1);
+  EXPECT_EQ(fx.link.version(), kVersion);
+  EXPECT_EQ(fx.link.channels(), 1);
+  ForceV2 cmd;
+  cmd.n_channels = 3;  // more than the device has: only channel 0 goes out
+  cmd.answered_sequence = 1;
+  cmd.channel[0] = {0.25, -0.001, 0};
+  cmd.channel[1] = {9.0, 9.0, 0};
+  fx.link.send_force(cmd);
+  ASSERT_EQ(fx.pipe->from_host.size(), 3u);  // heartbeat, ack, force
+  std::uint8_t f[kMaxFrame];
+  std::size_t n = encode_heartbeat(0, f);
+  EXPECT_EQ(fx.pipe->from_host[0], std::vector<std::uint8_t>(f, f + n));
+  n = encode_hello_ack(HelloAck{1000, 50}, 1, f);
+  EXPECT_EQ(fx.pipe->from_host[1], std::vector<std::uint8_t>(f, f + n));
+  n = encode_force(Force{1, 0.25, -0.001, 0}, 2, f);
+  EXPECT_EQ(fx.pipe->from_host[2], std::vector<std::uint8_t>(f, f + n));
+}
+
+TEST(DeviceLinkV2, SamplesWithTheWrongChannelCountOrVersionAreRejectedWithAReason) {
+  Fixture fx;
+  hello_v2(fx, caps_v2(2));
+  fx.poll(0.0);
+  motion_v2(fx, 2, 0.01);  // connects
+  motion_v2(fx, 3, 0.01);  // 3 channels on a 2-channel link
+  motion_v2(fx, 1, 0.01);  // 1 channel
+  fx.poll(0.001);
+  EXPECT_EQ(fx.all.size(), 1u);
+  EXPECT_EQ(fx.link.stats().bad_channels, 2u);
+  ASSERT_NE(fx.link.stats().last_reject, nullptr);
+  EXPECT_STREQ(fx.link.stats().last_reject, "motion v2: channel count differs from the hello's");
+  fx.motion(0.01, fx.seq++);  // a version 1 sample on a version 2 link
+  fx.poll(0.002);
+  EXPECT_EQ(fx.all.size(), 1u);
+  EXPECT_EQ(fx.link.stats().version_mismatch, 1u);
+  EXPECT_STREQ(fx.link.stats().last_reject, "motion v1 from a device that said hello in v2");
+  EXPECT_EQ(fx.link.stats().bad_payload, 3u);
+  EXPECT_EQ(fx.link.stats().frames_dropped(), 3u);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);  // rejected samples only
+}
+
+TEST(DeviceLinkV2, EveryChannelIsRangeChecked) {
+  Fixture fx;
+  hello_v2(fx, caps_v2(3));
+  fx.poll(0.0);
+  motion_v2(fx, 3, 0.1);  // channel 2 at 0.3: in range
+  motion_v2(fx, 3, 0.2);  // channel 2 at 0.6 > 0.5: out of range, whole sample dropped
+  fx.poll(0.001);
+  EXPECT_EQ(fx.all.size(), 1u);
+  EXPECT_EQ(fx.link.stats().out_of_range, 1u);
+}
+
+TEST(DeviceLinkV2, HostileHellosAreNotAcknowledgedAndNameTheirProblem) {
+  Fixture fx;
+  HelloV2 h = caps_v2(3);
+  h.channel[1].max_force = std::nan("");
+  hello_v2(fx, h);
+  h = caps_v2(2);
+  h.channel[0].max_torque = 50.0;  // above the protocol's 10 N m
+  hello_v2(fx, h);
+  fx.poll(0.0);
+  EXPECT_EQ(fx.link.stats().hellos, 0u);
+  EXPECT_EQ(fx.link.stats().hello_acks, 0u);
+  EXPECT_FALSE(fx.link.has_caps());
+  EXPECT_EQ(fx.link.stats().bad_payload, 2u);
+  EXPECT_STREQ(fx.link.stats().last_reject,
+               "hello v2: channel 0: max_torque is not a finite number in (0, 10] N m");
+  // motion from it is not accepted
+  motion_v2(fx, 3, 0.01);
+  fx.poll(0.001);
+  EXPECT_TRUE(fx.all.empty());
+  EXPECT_EQ(fx.link.stats().not_connected, 1u);
+}
+
+TEST(DeviceLinkV2, AnotherVersionOrChannelCountWhileConnectedEndsTheConnection) {
+  Fixture fx;
+  hello_v2(fx, caps_v2(3));
+  fx.poll(0.0);
+  motion_v2(fx, 3, 0.01);
+  fx.poll(0.001);
+  ASSERT_EQ(fx.link.state(), LinkState::kConnected);
+  // the same device again (same version and count): capabilities only, as in version 1
+  HelloV2 h = caps_v2(3);
+  h.channel[1].max_force = 0.5;
+  hello_v2(fx, h);
+  fx.poll(0.002);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  EXPECT_EQ(fx.link.caps().channel[1].max_force, 0.5);
+  EXPECT_EQ(fx.link.stats().renegotiations, 0u);
+  // a version 1 hello: another device; the connection ends, the hello is acknowledged in v1
+  fx.hello();
+  fx.poll(0.003);
+  EXPECT_EQ(fx.link.state(), LinkState::kHandshake);
+  EXPECT_EQ(fx.link.stats().renegotiations, 1u);
+  EXPECT_EQ(fx.link.version(), kVersion);
+  EXPECT_EQ(fx.link.channels(), 1);
+  std::vector<std::vector<std::uint8_t>> keep;
+  const auto sent = host_frames(fx, keep);
+  EXPECT_EQ(sent.back().type, MsgType::kHelloAck);
+  EXPECT_EQ(sent.back().version, kVersion);
+  fx.motion(0.1, fx.seq++);
+  fx.poll(0.004);
+  EXPECT_EQ(fx.link.state(), LinkState::kConnected);
+  EXPECT_EQ(fx.link.stats().handshakes, 2u);
+}
+
+TEST(DeviceLinkV2, OneWatchdogCoversEveryChannel) {
+  Fixture fx;
+  hello_v2(fx, caps_v2(3));
+  fx.poll(0.0);
+  motion_v2(fx, 3, 0.01);
+  fx.poll(0.010);
+  // heartbeats and hellos of the same device do not keep it alive
+  for (double t = 0.015; t < 0.2; t += 0.005) {
+    std::uint8_t f[kMaxFrame];
+    fx.put(f, encode_heartbeat(fx.seq++, f, kVersion2));
+    hello_v2(fx, caps_v2(3));
+    fx.poll(t);
+  }
+  EXPECT_EQ(fx.link.state(), LinkState::kHandshake);  // tripped, then acknowledged again
+  EXPECT_EQ(fx.link.stats().watchdog_trips, 1u);
+  EXPECT_EQ(fx.link.stats().handshakes, 1u);
 }

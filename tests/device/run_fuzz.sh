@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Builds the frame decoder with its libFuzzer target (clang, -fsanitize=fuzzer,address,undefined)
-# and fuzzes it for $2 seconds (default 60). Skips (exit 0 with a message) without clang or
-# its libFuzzer runtime (Debian: clang libclang-rt-14-dev, in scripts/install-deps.sh test).
+# Builds the device-protocol libFuzzer targets (clang, -fsanitize=fuzzer,address,undefined) and
+# fuzzes each for $2 / 2 seconds (default 60 in all): fuzz_decoder (the frame decoder) and
+# fuzz_link (the host link, versions 1 and 2), from the seeds in tests/device/corpus. Skips (exit
+# 0 with a message) without clang or its libFuzzer runtime (Debian: clang libclang-rt-14-dev,
+# in scripts/install-deps.sh test).
 set -euo pipefail
 src=${1:?source dir}
 secs=${2:-60}
@@ -11,19 +13,29 @@ if [ -z "$cxx" ]; then
   echo "SKIP: clang++ not found; install clang and libclang-rt-14-dev (scripts/install-deps.sh test)"
   exit 0
 fi
-mkdir -p "$work/corpus"
-if ! "$cxx" -std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-    -I"$src/include" "$src/src/device/protocol.cpp" "$src/tests/device/fuzz_decoder.cpp" \
-    -o "$work/fuzz_decoder" 2>"$work/build.log"; then
-  if grep -q "libclang_rt.fuzzer\|cannot find.*fuzzer" "$work/build.log"; then
-    echo "SKIP: clang's libFuzzer runtime is missing; install libclang-rt-14-dev"
-    exit 0
+flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+       -I"$src/include")
+build() {  # name sources...
+  local name=$1
+  shift
+  if ! "$cxx" "${flags[@]}" "$@" -o "$work/$name" 2>"$work/build-$name.log"; then
+    if grep -q "libclang_rt.fuzzer\|cannot find.*fuzzer" "$work/build-$name.log"; then
+      echo "SKIP: clang's libFuzzer runtime is missing; install libclang-rt-14-dev"
+      exit 0
+    fi
+    cat "$work/build-$name.log"
+    exit 1
   fi
-  cat "$work/build.log"
-  exit 1
-fi
-# seed corpus: a few valid frames
-printf '\xa5\x5a\x01\x30\x00\x00\x02\x01\x00\x00' >"$work/corpus/heartbeat"
+}
+mkdir -p "$work"
+build fuzz_decoder "$src/src/device/protocol.cpp" "$src/tests/device/fuzz_decoder.cpp"
+build fuzz_link "$src/src/device/protocol.cpp" "$src/src/device/link.cpp" \
+  "$src/tests/device/fuzz_link.cpp"
+half=$(( (secs + 1) / 2 ))
 cd "$work"
-./fuzz_decoder -max_total_time="$secs" -print_final_stats=1 -rss_limit_mb=1024 corpus
-echo "fuzzed the frame decoder for $secs s with no finding"
+for t in fuzz_decoder fuzz_link; do
+  mkdir -p "corpus-$t"
+  ./"$t" -max_total_time="$half" -print_final_stats=1 -rss_limit_mb=1024 -timeout=10 \
+    "corpus-$t" "$src/tests/device/corpus"
+  echo "fuzzed $t for $half s with no finding"
+done

@@ -10,10 +10,12 @@
 /// Host side and device side exchange data through seqlocks only: nothing here locks, and the
 /// transport's calls (on the haptic thread) are noexcept and allocation-free.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
 
+#include "angioforce/device/protocol.hpp"
 #include "angioforce/device/transport.hpp"
 #include "angioforce/lockfree.hpp"
 
@@ -28,13 +30,18 @@ struct HostDeviceConfig {
   /// watchdog trips (force ramps to zero) when the host stalls; fresh motion reconnects.
   double stale_after = 0.1;
   double hello_interval = 0.05;  ///< [s] between hellos while not connected
+  /// Instrument channels: 1 speaks protocol version 1 (every frame as before version 2);
+  /// 2..3 speak version 2, each channel declaring the limits and ranges above.
+  int channels = 1;
 };
 
 /// What the host last received (force commands after safety).
 struct HostForce {
-  double force = 0.0;           ///< [N]
-  double torque = 0.0;          ///< [N m]
-  std::uint32_t flags = 0;      ///< proto::ForceFlag bits
+  double force = 0.0;       ///< [N] channel 0
+  double torque = 0.0;      ///< [N m] channel 0
+  std::uint32_t flags = 0;  ///< proto::ForceFlag bits of channel 0
+  /// every channel's command (channel 0 as above; channels beyond the configured count 0)
+  std::array<proto::ChannelForce, proto::kMaxChannels> channel{};
   std::uint32_t connected = 0;  ///< 1 while the session accepts the host's motion
   std::uint64_t commands = 0;   ///< force commands received
 };
@@ -47,8 +54,11 @@ class HostLink {
   HostLink(const HostLink&) = delete;
   HostLink& operator=(const HostLink&) = delete;
 
-  /// The host's motion now (insertion [m], rotation [rad]). Lock-free; one writer at a time.
+  /// The host's motion now (insertion [m], rotation [rad]) of channel 0; the other channels
+  /// keep their last values. Lock-free; one writer at a time.
   void write_motion(double insertion, double rotation) noexcept;
+  /// The motion of channel `channel` (0..channels-1; others are ignored), the rest kept.
+  void write_motion(int channel, double insertion, double rotation) noexcept;
   /// The latest force command. Lock-free; any thread.
   HostForce read_force() const noexcept;
   const HostDeviceConfig& config() const noexcept { return config_; }
@@ -59,10 +69,11 @@ class HostLink {
   std::unique_ptr<Transport> open_transport();
 
   struct Motion {
-    double insertion = 0.0;
-    double rotation = 0.0;
+    double insertion = 0.0;       ///< [m] channel 0
+    double rotation = 0.0;        ///< [rad] channel 0
     std::int64_t written_ns = 0;  ///< CLOCK_MONOTONIC of the write
     std::uint64_t count = 0;      ///< writes so far
+    std::array<proto::ChannelMotion, proto::kMaxChannels> channel{};  ///< every channel
   };
   /// Latest host motion (the transport's side); false before the first write.
   bool latest_motion(Motion& out) const noexcept { return motion_.load(out); }
@@ -74,6 +85,7 @@ class HostLink {
   SeqlockBox<Motion> motion_;
   SeqlockBox<HostForce> force_;
   std::uint64_t writes_ = 0;  // the one writer's count
+  Motion last_;               // the one writer's latest motion, every channel
 };
 
 }  // namespace af

@@ -11,6 +11,7 @@
 ///     refuses them at construction (throws) and set_limits() replaces them by zero maxima;
 ///   - while inactive the command moves monotonically to zero and never overshoots it.
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -87,5 +88,40 @@ class SafetyFilter {
 /// else ours unchanged (which SafetyFilter then refuses).
 SafetyLimits combine_limits(const SafetyLimits& ours, double device_max_force,
                             double device_max_torque) noexcept;
+
+}  // namespace af
+
+namespace af {
+
+/// Most instrument channels a device may have (the device protocol's, docs/protocol.md).
+inline constexpr int kMaxSafetyChannels = 3;
+
+/// One SafetyFilter per instrument channel, in fixed storage (no allocation): each channel is
+/// clamped to its own declared maxima, slew-limited and NaN-guarded on its own, and all ramp to
+/// zero together when the link is lost (one watchdog covers every channel). Channels from
+/// `channels()` on are not commanded; their filters stay at zero.
+class ChannelSafety {
+ public:
+  /// `ours` validated as SafetyFilter does (throws std::invalid_argument).
+  explicit ChannelSafety(const SafetyLimits& ours = {});
+  /// Binds `n` channels (clamped to 1..kMaxSafetyChannels) to min(ours, the device's declared
+  /// maxima) per channel (combine_limits); the current commands are clamped at once. Returns
+  /// false when some channel's limits were refused (that channel is commanded zero).
+  bool bind(int n, const std::array<double, kMaxSafetyChannels>& device_max_force,
+            const std::array<double, kMaxSafetyChannels>& device_max_torque) noexcept;
+  int channels() const noexcept { return n_; }
+  /// Filters every bound channel's engine (force [N], torque [N m]) over `dt` [s]; `active`
+  /// false ramps all of them to zero. Fills `flags` per channel; returns their OR.
+  std::uint8_t apply(const std::array<double, kMaxSafetyChannels>& force,
+                     const std::array<double, kMaxSafetyChannels>& torque, double dt, bool active,
+                     std::array<std::uint8_t, kMaxSafetyChannels>& flags) noexcept;
+  const SafetyFilter& channel(int i) const noexcept { return f_[static_cast<std::size_t>(i)]; }
+  const SafetyLimits& ours() const noexcept { return ours_; }
+
+ private:
+  SafetyLimits ours_;
+  std::array<SafetyFilter, kMaxSafetyChannels> f_;
+  int n_ = 1;
+};
 
 }  // namespace af
