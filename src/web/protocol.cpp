@@ -262,7 +262,10 @@ std::string encode_scene(const SceneInfo& scene) {
                             {"radius", std::move(radius)},
                             {"parent", br.parent_index},
                             {"parent_arc_length", finite_or_null(br.parent_arc_length)},
-                            {"length", finite_or_null(length)}});
+                            {"length", finite_or_null(length)},
+                            // the blood flow the page's contrast transport follows
+                            {"flow_rate", finite_or_null(br.flow_rate)},
+                            {"flow_direction", br.flow_direction}});
   }
 
   // lumen surface: only complete triangles whose indices exist

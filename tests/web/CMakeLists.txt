@@ -8,6 +8,14 @@ target_link_libraries(web_demo PRIVATE af_options af_web)
 # end-to-end: chromium + playwright-core against `angioforce run` (or web_demo until `run`
 # exists); exit code 77 = skipped (chromium or the npm packages missing)
 find_program(AF_NODE node)
+
+# the page's logic that needs no browser (contrast transport, dose accounting): node --test
+if(AF_NODE)
+  add_test(NAME web_page_js
+           COMMAND ${AF_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/contrast_test.mjs
+                   ${CMAKE_CURRENT_SOURCE_DIR}/dose_test.mjs)
+  set_tests_properties(web_page_js PROPERTIES TIMEOUT 120)
+endif()
 if(AF_NODE AND TARGET web_assets)
   add_test(NAME web_e2e
            COMMAND ${AF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e.mjs
@@ -15,7 +23,7 @@ if(AF_NODE AND TARGET web_assets)
                    --web-dir ${AF_WEB_DIST} --out ${CMAKE_BINARY_DIR}/web-e2e)
   set_tests_properties(web_e2e PROPERTIES
     ENVIRONMENT "AF_WEB_NODE_MODULES=${AF_WEB_NODE_MODULES}"
-    SKIP_RETURN_CODE 77 TIMEOUT 180 LABELS e2e
+    SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS e2e
     # alone: a browser beside two CPU-bound tests on 2 cores misses its screenshot timeouts
     RUN_SERIAL TRUE)
 endif()

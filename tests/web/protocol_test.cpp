@@ -280,6 +280,8 @@ TEST(SceneMessage, CarriesBranchesAndOnlyValidTriangles) {
   b.radius = {0.012, 0.011, 0.010};
   b.wall_thickness = {4e-4, 4e-4, 4e-4};
   b.parent_index = -1;
+  b.flow_rate = 5.8e-5;
+  b.flow_direction = -1;
   s.centerline.branches.push_back(b);
   s.surface_vertices = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   s.surface_triangles = {0, 1, 2, 0, 1, 9};  // the second one points past the vertices
@@ -291,6 +293,9 @@ TEST(SceneMessage, CarriesBranchesAndOnlyValidTriangles) {
   EXPECT_EQ(j["branches"][0]["points"].size(), 9u);
   EXPECT_EQ(j["branches"][0]["points"][6], 0.0);  // 0.4 um rounds to 0 at the 1 um grid
   EXPECT_NEAR(j["branches"][0]["length"].get<double>(), 0.2, 1e-9);
+  // the flow the page's contrast bolus follows, as the tree has it (not rounded)
+  EXPECT_EQ(j["branches"][0]["flow_rate"].get<double>(), 5.8e-5);
+  EXPECT_EQ(j["branches"][0]["flow_direction"], -1);
   EXPECT_EQ(j["surface"]["triangles"].size(), 3u);
   EXPECT_EQ(j["instrument_radius"], 0.45e-3);
 }
