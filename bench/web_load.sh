@@ -13,6 +13,7 @@
 #   AF_VIEW_QUERIES  page addresses' queries to try (space-separated), default "fps=30"
 #   AF_BROWSER_CPUS  run chromium under `taskset -c <list>` (e.g. 0, off the haptic CPU)
 #   AF_WARMUP        [s] default 25
+#   AF_BROWSER_XRAY  1: the page holds the fluoroscopy pedal and injects contrast every 5 s
 set -euo pipefail
 build=${1:-build}
 secs=${2:-10}

@@ -20,7 +20,7 @@ if(AF_BUILD_WEB AND AF_NPM)
   set(AF_WEB_NODE_MODULES ${web_work}/node_modules CACHE INTERNAL "training view node_modules")
   set(web_files build.mjs src/index.html src/favicon.svg src/style.css src/main.js
                 src/protocol.js src/scene3d.js src/fluoro.js src/plots.js src/format.js
-                src/geometry.js src/patient.js)
+                src/geometry.js src/patient.js src/contrast.js src/dose.js)
   set(web_deps "")
   foreach(f ${web_files})
     list(APPEND web_deps ${web_src}/${f})

@@ -23,7 +23,7 @@ if(AF_NODE AND TARGET web_assets)
                    --web-dir ${AF_WEB_DIST} --out ${CMAKE_BINARY_DIR}/web-e2e)
   set_tests_properties(web_e2e PROPERTIES
     ENVIRONMENT "AF_WEB_NODE_MODULES=${AF_WEB_NODE_MODULES}"
-    SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS e2e
+    SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS e2e
     # alone: a browser beside two CPU-bound tests on 2 cores misses its screenshot timeouts
     RUN_SERIAL TRUE)
 endif()

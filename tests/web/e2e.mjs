@@ -1,7 +1,11 @@
 // End-to-end test of the training view in Debian's chromium (headless, driven by playwright-core):
 // the page loads without console errors, the 3D and fluoroscopy canvases are not blank (pixel
 // statistics of screenshots), holding the up arrow for 1 s advances the insertion on the page and
-// in the engine, the force plot receives points, and Stop shows the session metrics.
+// in the engine, the force plot receives points, and Stop shows the session metrics. Fluoroscopy
+// as operated: no image before the pedal, pulses at the pulse rate while it is held, a frozen
+// image (last-image hold) after it is released; an injection at the catheter tip opacifies the
+// downstream branch within the plug-flow transit time computed here from the scene's flow and
+// geometry, and enables the DSA roadmap; a cine run; the dose and contrast readouts count them.
 //
 //   node e2e.mjs --angioforce <bin> [--demo <web_demo>] --web-dir <dist> --out <folder>
 //
@@ -158,6 +162,30 @@ function pixelStats(png) {
   return { width, height, mean, variance: sum2 / n - mean * mean, nonBackground: 1 - mode / n };
 }
 
+// plug-flow transit time [s] along branch b of the scene from arc s0 to arc s1 [m]: the lumen
+// volume between them (truncated cones from the scene's points and radii) over the branch's flow
+function plugTransit(branch, s0, s1) {
+  const p = branch.points;
+  const r = branch.radius;
+  const lo = Math.min(s0, s1);
+  const hi = Math.max(s0, s1);
+  let s = 0;
+  let vol = 0;
+  for (let i = 1; 3 * i + 2 < p.length; ++i) {
+    const ds = Math.hypot(p[3 * i] - p[3 * i - 3], p[3 * i + 1] - p[3 * i - 2], p[3 * i + 2] - p[3 * i - 1]);
+    const a = Math.max(lo, s);
+    const b = Math.min(hi, s + ds);
+    if (b > a) {
+      // radius linear along the segment
+      const ra = r[i - 1] + ((r[i] - r[i - 1]) * (a - s)) / ds;
+      const rb = r[i - 1] + ((r[i] - r[i - 1]) * (b - s)) / ds;
+      vol += (Math.PI / 3) * (b - a) * (ra * ra + ra * rb + rb * rb);
+    }
+    s += ds;
+  }
+  return vol / branch.flow_rate;
+}
+
 // ---- the test ----------------------------------------------------------------------------
 
 let context;
@@ -175,6 +203,9 @@ try {
       '--disable-dev-shm-usage'],
   });
   const page = context.pages()[0] ?? (await context.newPage());
+  // a screenshot waits for a composited frame: on a 2-core machine loaded by compilers that has
+  // taken 30-60 s (the page's own work is timed in window.__af.timing)
+  page.setDefaultTimeout(120000);
   const consoleErrors = [];
   page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
   page.on('pageerror', (e) => consoleErrors.push(`page error: ${e.message}`));
@@ -184,7 +215,7 @@ try {
 
   // page load and live stream
   await page.goto(base, { waitUntil: 'load' });
-  await page.waitForFunction(() => window.__af && window.__af.connected && window.__af.stateFrames > 20, null, { timeout: 60000 });
+  await page.waitForFunction(() => window.__af && window.__af.connected && window.__af.stateFrames > 20, null, { timeout: 120000 });
   await sleep(1500);
   check(true, 'page loaded and receives the state stream');
   await page.screenshot({ path: path.join(out, 'page-start.png') });
@@ -204,8 +235,58 @@ try {
   };
   const s3 = pixelStats(await shotOf('#canvas3d canvas', 'view3d.png'));
   check(s3.variance > 20 && s3.nonBackground > 0.02, `3D view is not blank (luminance variance ${s3.variance.toFixed(1)}, ${(100 * s3.nonBackground).toFixed(1)} % off the background)`);
-  const sf = pixelStats(await shotOf('#fluoro-canvas', 'fluoro.png'));
+
+  // fluoroscopy as operated: nothing before the pedal; pulses while it is held
+  const xray = () => page.evaluate(() => window.__af.xray);
+  // the fluoroscopy canvas' pixels, read in the page (cheaper than a screenshot on a loaded
+  // machine): a checksum of all of them, or the mean luminance of a 5 x 5 box at CSS px (x, y)
+  const canvasSum = () => page.evaluate(() => {
+    const c = document.getElementById('fluoro-canvas');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let h = 2166136261;
+    for (let i = 0; i < d.length; ++i) h = Math.imul(h ^ d[i], 16777619);
+    return h >>> 0;
+  });
+  const canvasLuminance = (p) => page.evaluate(({ x, y }) => {
+    const c = document.getElementById('fluoro-canvas');
+    const k = c.width / c.clientWidth;
+    const d = c.getContext('2d').getImageData(Math.round(k * x) - 2, Math.round(k * y) - 2, 5, 5).data;
+    let sum = 0;
+    for (let i = 0; i < d.length; i += 4) sum += 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
+    return sum / 25;
+  }, p);
+  const x0 = await xray();
+  check(x0.images === 0 && !x0.beamOn && (await page.locator('#xray-status').textContent()) === 'NO IMAGE', `no X-ray image before the pedal (${x0.images} images)`);
+  check(x0.roadmapReady === false && (await page.locator('#roadmap').isDisabled()), 'the roadmap is unavailable before contrast');
+  await page.locator('body').click({ position: { x: 5, y: 880 } });
+  const tDown = await page.evaluate(() => performance.now());
+  await page.keyboard.down('f');
+  await sleep(1500);
+  const live1 = await shotOf('#fluoro-canvas', 'fluoro.png');
+  const sum1 = await canvasSum();
+  await sleep(400);
+  const sum2 = await canvasSum();
+  const xOn = await xray();
+  const heldS = (await page.evaluate(() => performance.now()) - tDown) / 1000;
+  check(xOn.beamOn && xOn.kind === 'fluoro', 'the beam is on while F is held');
+  // 15 p/s by default: the pulses follow the pedal time, the images at most one per pulse
+  const pulses = xOn.metrics.fluoro_pulses;
+  check(pulses >= Math.floor(15 * (heldS - 0.3)) && pulses <= Math.ceil(15 * heldS) + 1, `${pulses} pulses in ${heldS.toFixed(2)} s at 15 p/s`);
+  check(xOn.images >= 2 && xOn.images <= pulses, `${xOn.images} images for ${pulses} pulses`);
+  const sf = pixelStats(live1);
   check(sf.variance > 20 && sf.nonBackground > 0.2, `fluoroscopy view is not blank (luminance variance ${sf.variance.toFixed(1)}, ${(100 * sf.nonBackground).toFixed(1)} % off the background)`);
+  check(sum1 !== sum2, `the live image changes from pulse to pulse (canvas checksum ${sum1} -> ${sum2})`);
+  await page.keyboard.up('f');
+  await sleep(400);
+  const xOff = await xray();
+  const held1 = await canvasSum();
+  await sleep(1000);
+  const held2 = await canvasSum();
+  const xOff2 = await xray();
+  check(!xOff.beamOn && xOff2.images === xOff.images && held1 === held2, `releasing the pedal freezes the image (last-image hold: ${xOff2.images - xOff.images} new images, canvas checksum ${held1} -> ${held2} over 1 s)`);
+  await shotOf('#fluoro-canvas', 'fluoro-lih.png');
+  check((await page.locator('#xray-status').textContent()).startsWith('LIH'), 'the monitor says LIH');
+  check(Math.abs(xOff2.metrics.fluoro_time_s - heldS) < 0.5, `fluoroscopy time ${xOff2.metrics.fluoro_time_s.toFixed(2)} s for the pedal held ${heldS.toFixed(2)} s (+- 0.5 s: key latency)`);
 
   // hold the up arrow for 1 s
   const before = await engineState();
@@ -236,11 +317,70 @@ try {
   await sleep(300);
   await shotOf('#fluoro-canvas', 'fluoro-lao40.png');
 
+  // contrast: advance the tip into the right common iliac (flow toward its start, then split into
+  // the external and the internal iliac), inject there, and watch the internal iliac opacify
+  const branches = await page.evaluate(() => window.__af.fluoroView.sceneBranches);
+  const iCommon = branches.findIndex((b) => b.name === 'right-common-iliac');
+  const iInternal = branches.findIndex((b) => b.name === 'right-internal-iliac');
+  check(iCommon >= 0 && iInternal >= 0 && branches[iCommon].flow_rate > 0 && branches[iCommon].flow_direction === -1, 'the scene sends the branches\' flow (right common iliac flowing toward the legs)');
+  await page.keyboard.down('ArrowUp');
+  let st = await engineState();
+  for (let i = 0; i < 120 && !(st.tip_branch_index === iCommon && st.tip_arc_length > 0.045); ++i) {
+    await sleep(250);
+    st = await engineState();
+  }
+  await page.keyboard.up('ArrowUp');
+  await sleep(400);
+  st = await engineState();
+  check(st.tip_branch_index === iCommon, `tip advanced into the right common iliac (branch ${st.tip_branch_index}, ${(st.tip_arc_length * 1000).toFixed(1)} mm along it)`);
+  // 12 mL at 3 mL/s: a 4 s bolus, long enough to be caught by a screenshot on a loaded machine
+  await page.locator('#inj-volume').fill('12');
+  await page.locator('#inj-rate').fill('3');
+  await page.locator('body').click({ position: { x: 5, y: 880 } });
+  await page.keyboard.down('f');
+  await sleep(600);
+  const probe = await page.evaluate((b) => window.__af.fluoroView.projectBranch(b, 0.35), iInternal);
+  const lumBefore = await canvasLuminance(probe);
+  await page.keyboard.press('i');
+  await page.waitForFunction((b) => window.__af.xray.opacifiedAt[b] !== null, iInternal, { timeout: 20000 }).catch(() => {});
+  await sleep(300);
+  const lumAfter = await canvasLuminance(probe);
+  const xc = await xray();
+  const inj = xc.injections[0];
+  check(inj && inj.branch === iCommon, `the injection starts at the tip (branch ${inj?.branch}, ${((inj?.arc ?? NaN) * 1000).toFixed(1)} mm, ${inj ? (100 * inj.c0).toFixed(0) : '?'} % contrast)`);
+  if (inj) {
+    // the plug-flow prediction: the lumen volume from the tip to the branch's start over the flow
+    const T = plugTransit(branches[iCommon], 0, inj.arc);
+    const seen = xc.opacifiedAt[iInternal];
+    const dt = seen === null ? Infinity : seen - inj.t;
+    // lower bound: the bolus' front is spread by 10 % of the transit time; upper: 5 % + 2 pulses
+    // (15 p/s) + 0.25 s for the page's frames on a loaded machine
+    check(dt >= 0.8 * T && dt <= 1.05 * T + 2 / 15 + 0.25, `internal iliac opacified ${dt.toFixed(3)} s after the injection; plug flow predicts ${T.toFixed(3)} s (window ${(0.8 * T).toFixed(3)}..${(1.05 * T + 2 / 15 + 0.25).toFixed(3)} s)`);
+  }
+  check(lumAfter < lumBefore - 15, `the internal iliac turned dark on the image (luminance ${lumBefore.toFixed(0)} -> ${lumAfter.toFixed(0)} at ${probe.x.toFixed(0)},${probe.y.toFixed(0)})`);
+  await sleep(1500);
+  await page.keyboard.up('f');
+  await sleep(300);
+  const xr = await xray();
+  check(xr.roadmapReady && !(await page.locator('#roadmap').isDisabled()), 'the DSA roadmap is available after a contrast frame');
+  check(Math.abs(xr.metrics.contrast_volume_mL - 12) < 1e-9 && (await page.locator('#x-contrast').textContent()) === '12 mL', `contrast used: ${xr.metrics.contrast_volume_mL} mL shown as "${await page.locator('#x-contrast').textContent()}"`);
+  // a cine run of about 1 s at 15 frames/s
+  await page.keyboard.down('c');
+  await sleep(1000);
+  await page.keyboard.up('c');
+  await sleep(300);
+  const xcine = await xray();
+  check(xcine.metrics.cine_runs === 1 && xcine.metrics.cine_frames >= 12 && xcine.metrics.cine_frames <= 30, `cine: ${xcine.metrics.cine_runs} run of ${xcine.metrics.cine_frames} frames`);
+  check(xcine.metrics.dap_proxy_mGy_cm2 > 0 && xcine.metrics.air_kerma_proxy_mGy > 0, `dose proxy: DAP ${xcine.metrics.dap_proxy_mGy_cm2.toFixed(0)} mGy cm2, kerma ${xcine.metrics.air_kerma_proxy_mGy.toFixed(2)} mGy`);
+  await page.screenshot({ path: path.join(out, 'page-contrast.png') });
+
   // stop: the report with its metrics
   await page.locator('#btn-stop').click();
   await page.locator('#report').waitFor({ state: 'visible', timeout: 20000 });
   const rows = await page.locator('#report-table tr').allTextContents();
   check(rows.length === 7 && rows[0].startsWith('Procedure time'), `report shows ${rows.length} metrics: ${rows.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
+  const imaging = await page.locator('#report-imaging tr').allTextContents();
+  check(imaging.length === 9 && imaging[0].startsWith('Fluoroscopy time'), `report shows ${imaging.length} imaging rows: ${imaging.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
   await page.screenshot({ path: path.join(out, 'page-report.png') });
   const [download] = await Promise.all([page.waitForEvent('download'), page.locator('#dl-json').click()]);
   const metrics = JSON.parse(fs.readFileSync(await download.path(), 'utf8'));

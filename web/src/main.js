@@ -3,7 +3,7 @@
 import './style.css';
 
 import { clock, fmt, prettyName } from './format.js';
-import { Fluoro } from './fluoro.js';
+import { Fluoro, setupFluoroControls } from './fluoro.js';
 import { craLabel, laoLabel } from './patient.js';
 import { Plots } from './plots.js';
 import { DEFAULT_SCALARS, decodeState, metricsCsv, metricsJson, msg } from './protocol.js';
@@ -43,6 +43,8 @@ window.__af = {
   get serverErrors() { return app.serverErrors; },
   get connected() { return app.connected; },
   get timing() { return { ...timing }; },
+  get xray() { return fluoro.hooks(); },
+  get fluoroView() { return fluoro; },
 };
 
 // worst duration of each part of the page [ms] (read by the browser test)
@@ -55,6 +57,7 @@ function timed(name, f) {
 
 const view3d = new Scene3D($('canvas3d'));
 const fluoro = new Fluoro($('fluoro-canvas'), $('fluoro-host'));
+const fluoroControls = setupFluoroControls(fluoro); // pedals, contrast, collimation, dose
 const plots = new Plots($('plot-components'), $('plot-resultant'));
 buildWeights();
 
@@ -308,6 +311,7 @@ function showReport() {
   }));
   const name = app.scene?.scenario ?? 'session';
   $('report-sub').textContent = `Scenario ${name} \u00b7 ${new Date().toLocaleString()}`;
+  fluoroControls.fillReport();
   $('report').hidden = false;
   updateButtons();
 }
@@ -366,8 +370,6 @@ for (const b of document.querySelectorAll('[data-preset]')) {
     setAngles();
   };
 }
-$('roadmap').onchange = (e) => fluoro.setRoadmap(e.target.checked);
-$('fov').onchange = (e) => fluoro.setFov(Number(e.target.value));
 
 // keyboard: arrow keys always drive the virtual device (held state, sent on change)
 const KEYMAP = { ArrowUp: ['push', 'key-up'], ArrowDown: ['pull', 'key-down'], ArrowLeft: ['ccw', 'key-left'], ArrowRight: ['cw', 'key-right'] };
@@ -433,9 +435,10 @@ function frame(now) {
   // the views at most 30 times a second: smooth enough, and kind to a shared machine
   if (now - app.lastRender > 32) {
     timed('render3d', () => view3d.render());
-    timed('renderFluoro', () => fluoro.render());
     app.lastRender = now;
   }
+  // the fluoroscopy image changes only at X-ray pulses (fluoro.js)
+  timed('renderFluoro', () => fluoro.tick(now));
   requestAnimationFrame(frame);
 }
 
