@@ -152,6 +152,10 @@ export class Fluoro {
   }
 
   setScene(scene) {
+    // a reconnect resends the same scene: keep the held image, the bolus, the roadmap, the dose
+    const key = `${scene.generation}|${scene.scenario}`;
+    if (key === this.sceneKey) return;
+    this.sceneKey = key;
     this.branches = scene.branches.map((b) => ({ pts: branchPoints(b), r: b.radius.map((x) => x * MM) }));
     const box = new THREE.Box3();
     for (const b of this.branches) for (const p of b.pts) box.expandByPoint(p);
