@@ -325,6 +325,21 @@ Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, dou
   Element el;
   const double dX = r - ls.clearance;
   if (!(dX > 0.0) || !(len > 0.0)) return el;
+  if (ls.contact_stiffness > 0.0) {
+    // another device's wall (coaxial sets, docs/physics.md §8): a linear wall of the given
+    // stiffness per length, friction mu_device against the sliding relative to that wall
+    el.k = ls.contact_stiffness * len;
+    el.f0 = calc_collision_force(dX, 0.0, el.k, 0.0);
+    el.d = fp.collision.damping_ratio * 2.0 * std::sqrt(el.k * mass);
+    if (dX < kDampingOnset) el.d *= dX / kDampingOnset;
+    const Vec3 vr = v - ls.wall_velocity;
+    const Vec3 vt = vr - vr.dot(ls.n_wall) * ls.n_wall;
+    const double v0 = fp.friction.stick_velocity;
+    const double ve = std::sqrt(vt.squaredNorm() + (r * omega) * (r * omega) + v0 * v0);
+    const double mu = ls.contact_mu >= 0.0 ? ls.contact_mu : fp.friction.mu;
+    el.cf = calc_friction_force(mu, el.f0, ve, 0.0) / ve;
+    return el;
+  }
   // one paper element covers the rod length 2r whose footprint is S = pi r^2: an element of
   // length len carries K len / (2r) (docs/physics.md §3)
   const double k_wall =
@@ -354,6 +369,15 @@ Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, dou
   const double v_eff = std::sqrt(v_t.squaredNorm() + (r * omega) * (r * omega) + v0 * v0);
   if (v_eff > 0.0) el.cf = calc_friction_force(fp.friction.mu, el.f0, v_eff, 0.0) / v_eff;
   return el;
+}
+
+// the share of contact damping and friction that a moving wall adds to the right-hand side:
+// the matrix holds them on the rod's own velocity, the wall's velocity enters here
+inline Vec3 moving_wall_force(const Element& el, const LumenSample& ls) noexcept {
+  const Vec3& nn = ls.n_wall;
+  const Vec3& vw = ls.wall_velocity;
+  const double vn = nn.dot(vw);
+  return el.d * vn * nn + el.cf * (vw - vn * nn);
 }
 
 // contact of the free rod: collision (paper eq. 1-2) and friction (eq. 3), linearized. The
@@ -401,6 +425,7 @@ void calc_wall_forces(StepCtx& c) noexcept {
     w.contact_f0[i] = el.f0;
     w.friction_c[i] = el.cf;
     w.f[i] += el.f0 * w.samples[i].n_wall;
+    if (w.samples[i].contact_stiffness > 0.0) w.f[i] += moving_wall_force(el, w.samples[i]);
   }
   for (int e = c.k; e + 1 < n; ++e) {
     const double len = 4.0 * m.edge_len[e] / 6.0;
@@ -415,7 +440,9 @@ void calc_wall_forces(StepCtx& c) noexcept {
     w.mid_d[e] = el.d;
     w.mid_f0[e] = el.f0;
     w.mid_cf[e] = el.cf;
-    const Vec3 half = 0.5 * el.f0 * w.mid_n[e];
+    Vec3 half = 0.5 * el.f0 * w.mid_n[e];
+    if (w.samples_mid[e].contact_stiffness > 0.0)
+      half += 0.5 * moving_wall_force(el, w.samples_mid[e]);
     w.f[e] += half;
     w.f[e + 1] += half;
   }
@@ -595,12 +622,15 @@ void integrate_positions(StepCtx& c) noexcept {
   double rest = 0.0;
   // one contact element: spring (start-of-step force plus the implicit increment K dt v_n),
   // damping D v_n, and regularized friction against the tangential velocity
+  // (a device's wall moves at vw: damping and friction act on the velocity relative to it)
   auto contact = [&](const Vec3& nn, const Vec3& v, double f0, double k_dt, double damping,
-                     double cf) {
+                     double cf, const Vec3& vw) {
     const double vn = nn.dot(v);
-    parts[0] -= d.dot(f0 * nn - (k_dt + damping) * vn * nn);
-    motion[0] += damping * vn * nn.dot(d);
-    const double ff = d.dot(cf * (v - vn * nn));
+    const Vec3 vr = v - vw;
+    const double vrn = vn - nn.dot(vw);  // (== vn, bit for bit, at a vessel wall)
+    parts[0] -= d.dot(f0 * nn - ((k_dt + damping) * vn - damping * nn.dot(vw)) * nn);
+    motion[0] += damping * vrn * nn.dot(d);
+    const double ff = d.dot(cf * (vr - vrn * nn));
     parts[1] += ff;
     motion[1] += ff;
   };
@@ -616,7 +646,7 @@ void integrate_positions(StepCtx& c) noexcept {
       if (m.spec.apply_flow_forces) parts[2] -= w.blood_f[i] * d.dot(w.blood_dir[i]);
       if (w.contact_k[i] > 0.0) {
         contact(w.contact_n[i], v_new, w.contact_f0[i], w.contact_k[i] * dt, w.contact_d[i],
-                w.friction_c[i]);
+                w.friction_c[i], w.samples[i].wall_velocity);
       }
     }
     rest += d.dot(inert);
@@ -626,7 +656,8 @@ void integrate_positions(StepCtx& c) noexcept {
   for (int e = c.k; e + 1 < c.n; ++e) {
     if (w.mid_k[e] <= 0.0) continue;
     const Vec3 vm = 0.5 * (s.v[e] + s.v[e + 1]);  // already the new velocities
-    contact(w.mid_n[e], vm, w.mid_f0[e], w.mid_k[e] * dt, w.mid_d[e], w.mid_cf[e]);
+    contact(w.mid_n[e], vm, w.mid_f0[e], w.mid_k[e] * dt, w.mid_d[e], w.mid_cf[e],
+            w.samples_mid[e].wall_velocity);
   }
   c.rep.proximal_parts = parts;
   c.rep.proximal_motion_parts = motion;
@@ -765,7 +796,8 @@ void report_forces(StepCtx& c) noexcept {
     // calc_wall_forces) plus its linear increment and the damper on the deformation rate
     const double fc = std::max(
         0.0, w.contact_f0[i] + w.contact_k[i] * into_wall + w.contact_d[i] * into_wall / dt);
-    const Vec3 v_t = s.v[i] - s.v[i].dot(nn) * nn;
+    const Vec3 vr = s.v[i] - w.samples[i].wall_velocity;  // a device's wall may move
+    const Vec3 v_t = vr - vr.dot(nn) * nn;
     const double omega =
         0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(ne - 1, i)]);
     const double r = m.radius[i];
@@ -789,7 +821,8 @@ void report_forces(StepCtx& c) noexcept {
     const double dX = rm - w.samples_mid[e].clearance + into_wall;
     const double fc =
         std::max(0.0, w.mid_f0[e] + w.mid_k[e] * into_wall + w.mid_d[e] * into_wall / dt);
-    const Vec3 v_t = vm - vm.dot(nn) * nn;
+    const Vec3 vmr = vm - w.samples_mid[e].wall_velocity;
+    const Vec3 v_t = vmr - vmr.dot(nn) * nn;
     const double om = s.twist_rate[e];
     const double ff = w.mid_cf[e] * std::sqrt(v_t.squaredNorm() + (rm * om) * (rm * om));
     // the per-node view shares the midpoint's element between its two nodes

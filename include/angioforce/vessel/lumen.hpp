@@ -27,6 +27,14 @@ struct LumenSample {
   double wall_thickness = 0.0;   ///< [m] local wall thickness X
   /// [m^3/s] signed flow along `tangent` (flow_rate * flow_direction of the branch)
   double flow_along_tangent = 0.0;
+  // another instrument's lumen wall (coaxial sets, docs/physics.md §8); a vessel leaves these
+  /// [N/m^2] > 0: the wall is a device's, with this contact stiffness per unit rod length in
+  /// place of the paper's vessel-wall law (eq. 1-2); 0: a vessel wall
+  double contact_stiffness = 0.0;
+  /// [-] friction coefficient at this wall; < 0: the model's forces.friction.mu
+  double contact_mu = -1.0;
+  /// [m/s] velocity of the wall (friction and contact damping act on the velocity relative to it)
+  Vec3 wall_velocity = Vec3::Zero();
 };
 
 /// Abstract lumen. Implementations are immutable after construction and safe to query from
