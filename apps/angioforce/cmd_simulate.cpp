@@ -180,6 +180,47 @@ void print_summary(const Scenario& sc, const Model& m, const std::vector<StepRep
   std::printf("\n%-22s %s (%zu rows)\n", "trace", out.c_str(), r.size());
 }
 
+// an instrument set (docs/scenario.md "Instrument sets"): one trace with columns per instrument
+void run_simulate_set(const Scenario& sc, const std::string& out) {
+  const CoaxialModel model =
+      build_coaxial_model(make_coaxial_spec(sc.spec, sc.instruments, sc.coaxial));
+  SimulateOptions opt;
+  const bool tty = ::isatty(STDERR_FILENO) == 1;
+  auto bar = std::make_shared<ProgressBar>();
+  if (tty) opt.progress = [bar](double f) { (*bar)(f); };
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<CoaxialStepReport> reports = simulate(model, sc.trajectories, opt);
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (tty) std::fprintf(stderr, "\n");
+  write_set_trace_csv(out, reports);
+  const double duration = reports.empty() ? 0.0 : reports.back().instrument[0].t;
+  std::printf("\n%-22s %s (%s)\n", "scenario", sc.name.c_str(), sc.source.c_str());
+  std::printf("%-22s %.6g s, %zu steps of %.6g s, wall %.3f s\n", "simulated", duration,
+              reports.size(), model.models[0].spec.dt, wall_s);
+  std::printf("%-4s %-26s %6s %12s %12s %12s %12s %7s %6s\n", "k", "instrument", "nodes",
+              "f_prox mean", "f_prox peak", "f_dev mean", "torque peak", "branch", "faults");
+  for (int k = 0; k < model.size(); ++k) {
+    double mean = 0.0, peak = 0.0, dev = 0.0, tq = 0.0;
+    long faults = 0;
+    for (const auto& r : reports) {
+      const StepReport& x = r.instrument[k];
+      mean += x.f_proximal;
+      peak = std::max(peak, std::abs(x.f_proximal));
+      dev += r.device[k].f_normal;
+      tq = std::max(tq, std::abs(x.torque_proximal));
+      if (x.events & kEventNonFinite) ++faults;
+    }
+    const double nr = reports.empty() ? 1.0 : static_cast<double>(reports.size());
+    const int branch = reports.empty() ? -1 : reports.back().instrument[k].tip_branch;
+    std::printf("%-4d %-26s %6d %12.5g %12.5g %12.5g %12.5g %7d %6ld\n", k,
+                model.models[k].spec.instrument.name.c_str(), model.models[k].n_nodes, mean / nr,
+                peak, dev / nr, tq, branch, faults);
+  }
+  std::printf("\n%-22s %s (%zu rows, columns per instrument: docs/output-files.md)\n", "trace",
+              out.c_str(), reports.size());
+}
+
 void run_simulate(const SimulateArgs& a) {
   // fail before the run when the trace cannot be written where asked (docs/output-files.md)
   (void)plan_output(a.out);
@@ -189,6 +230,10 @@ void run_simulate(const SimulateArgs& a) {
     throw InputError(sc.name +
                      ": the scenario has no trajectory; give --trajectory t.csv or "
                      "--speed V --duration S");
+  }
+  if (sc.coaxial_set()) {
+    run_simulate_set(sc, a.out);
+    return;
   }
   const Model model = build_model(sc.spec);
   std::printf("fusion weights: %s\n", describe_weights(sc.spec.fusion, sc).c_str());

@@ -533,8 +533,91 @@ Section read_section(Obj& c, const Section& def) {
   return x;
 }
 
+InstrumentParams read_instrument_in(Obj& in);
 InstrumentParams read_instrument(Obj& root) {
   Obj in = root.object("instrument");
+  return read_instrument_in(in);
+}
+
+// instruments: [outer, ..., inner], each read as `instrument` is; coaxial: their contact
+void read_instrument_set(Obj& root, Scenario& sc) {
+  const json* list = root.find("instruments");
+  if (!list->is_array() || list->size() < 2 || list->size() > 3)
+    fail(root.ctx(), "instruments must be a list of 2 or 3 instruments, outer first");
+  json& out_list = root.out()["instruments"] = json::array();
+  for (std::size_t k = 0; k < list->size(); ++k) {
+    out_list.push_back(json::object());
+    Obj in(root.ctx(), (*list)[k], "instruments[" + std::to_string(k) + "]", out_list.back());
+    sc.instruments.push_back(read_instrument_in(in));
+  }
+  Obj c = root.object("coaxial");
+  sc.coaxial.mu = c.number("mu", sc.coaxial.mu, non_negative());
+  sc.coaxial.contact_stiffness =
+      c.number("contact_stiffness_n_per_m2", sc.coaxial.contact_stiffness, positive());
+  sc.coaxial.exit_fade = c.number("exit_fade_m", sc.coaxial.exit_fade, positive());
+  c.finish();
+}
+
+void check_sample(const Obj& tr, const std::string& key, const Vec3& p);
+
+// the set's trajectory: points [t, insertion_0, rotation_0, insertion_1, ...] or a CSV file
+std::vector<Trajectory> read_set_trajectory(Obj& root, int n) {
+  std::vector<Trajectory> set(static_cast<std::size_t>(n));
+  if (!root.has("trajectory")) {
+    root.find("trajectory");
+    return {};
+  }
+  Obj tr = root.object("trajectory");
+  if (int(tr.has("file")) + int(tr.has("points")) != 1)
+    fail(tr.ctx(), "trajectory of an instrument set: give one of {file}, {points}");
+  if (tr.has("file")) {
+    const fs::path path = resolve(tr.ctx(), *tr.opt_string("file"));
+    tr.out()["file"] = path.string();
+    set = load_set_trajectory_csv(path.string(), n);
+  } else {
+    const json* pts = tr.find("points");
+    const std::size_t width = 1 + 2 * static_cast<std::size_t>(n);
+    if (!pts->is_array() || pts->empty())
+      fail(tr.ctx(),
+           "trajectory.points must be a non-empty list of [t_s, insertion_0_m, "
+           "rotation_0_rad, insertion_1_m, ...]");
+    for (std::size_t i = 0; i < pts->size(); ++i) {
+      const std::string key = "points[" + std::to_string(i) + "]";
+      const json& row = (*pts)[i];
+      if (!row.is_array() || row.size() != width)
+        fail(tr.ctx(), tr.key_path(key) + " = " + io_detail::shown(row) + " must have " +
+                           std::to_string(width) + " numbers: t and (insertion, rotation) of " +
+                           std::to_string(n) + " instruments");
+      const double t = tr.as_number(key + "[0]", row[0], range(0.0, io_detail::kMaxDuration));
+      if (!set[0].t.empty() && !(t > set[0].t.back()))
+        fail(tr.ctx(), tr.key_path(key) + ": t = " + io_detail::format_double(t) +
+                           " s is not after the previous " +
+                           io_detail::format_double(set[0].t.back()) + " s");
+      for (int k = 0; k < n; ++k) {
+        const Vec3 p(
+            t,
+            tr.as_number(key + "[" + std::to_string(1 + 2 * k) + "]", row[1 + 2 * k], any_value()),
+            tr.as_number(key + "[" + std::to_string(2 + 2 * k) + "]", row[2 + 2 * k], any_value()));
+        check_sample(tr, key, p);
+        set[k].t.push_back(p[0]);
+        set[k].insertion.push_back(p[1]);
+        set[k].rotation.push_back(p[2]);
+      }
+    }
+    tr.out()["points"] = *pts;
+  }
+  tr.finish();
+  for (const Trajectory& t : set) {
+    try {
+      validate(t);
+    } catch (const std::invalid_argument& e) {
+      fail(tr.ctx(), e.what());
+    }
+  }
+  return set;
+}
+
+InstrumentParams read_instrument_in(Obj& in) {
   InstrumentParams p;
   p.name = "custom";
   if (auto preset = in.opt_string("preset")) {
@@ -942,7 +1025,14 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   spec.name = sc.name;
   spec.lumen = vessel.lumen;
   spec.access = vessel.access;
-  spec.instrument = read_instrument(root);
+  if (root.has("instruments")) {
+    if (root.has("instrument")) fail(ctx, "give instrument or instruments, not both");
+    read_instrument_set(root, sc);
+    spec.instrument = sc.instruments.front();
+  } else {
+    if (root.has("coaxial")) fail(ctx, "coaxial is only for an instrument set (instruments)");
+    spec.instrument = read_instrument(root);
+  }
   spec.forces = read_forces(root);
   spec.fusion = read_fusion(root);
   {
@@ -955,14 +1045,23 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
     spec.apply_flow_forces = s.boolean("apply_flow_forces", spec.apply_flow_forces);
     s.finish();
   }
-  sc.trajectory = read_trajectory(root);
+  if (sc.coaxial_set()) {
+    sc.trajectories = read_set_trajectory(root, static_cast<int>(sc.instruments.size()));
+    if (!sc.trajectories.empty()) sc.trajectory = sc.trajectories.front();
+  } else {
+    sc.trajectory = read_trajectory(root);
+  }
   root.finish();
-  if (sc.trajectory) check_insertion_fits(ctx, *sc.trajectory, spec.instrument.length);
+  if (sc.trajectory && !sc.coaxial_set())
+    check_insertion_fits(ctx, *sc.trajectory, spec.instrument.length);
+  for (std::size_t k = 0; k < sc.trajectories.size(); ++k)
+    check_insertion_fits(ctx, sc.trajectories[k], sc.instruments[k].length);
 
   // the engine's own checks of the whole spec (the same as build_model's), with the scenario's
   // name in front
   try {
     validate(spec);
+    if (sc.coaxial_set()) validate(make_coaxial_spec(spec, sc.instruments, sc.coaxial));
   } catch (const std::invalid_argument& e) {
     fail(ctx, e.what());
   }

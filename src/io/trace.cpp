@@ -72,6 +72,60 @@ void write_trace_csv(const std::string& path, const std::vector<StepReport>& rep
   f.commit();
 }
 
+std::string set_trace_header(int n) {
+  // the single-instrument columns after t, each with the instrument's index
+  const std::string single = trace_header();
+  std::vector<std::string> cols;
+  std::size_t start = single.find(',') + 1;
+  for (;;) {
+    const std::size_t comma = single.find(',', start);
+    cols.push_back(single.substr(start, comma == std::string::npos ? comma : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  for (const char* c : {"f_device_normal", "f_device_friction", "device_contacts"})
+    cols.push_back(c);
+  std::string h = "t";
+  for (int k = 0; k < n; ++k) {
+    for (const auto& c : cols) h += "," + c + "_" + std::to_string(k);
+  }
+  return h;
+}
+
+void write_set_trace_csv(const std::string& path, const std::vector<CoaxialStepReport>& reports) {
+  OutputFile f(path);
+  const int n = reports.empty() ? 2 : reports.front().n;
+  std::string line = set_trace_header(n);
+  line += '\n';
+  f.write(line);
+  for (const CoaxialStepReport& cr : reports) {
+    line.clear();
+    append_double(line, cr.instrument[0].t);
+    for (int k = 0; k < cr.n; ++k) {
+      StepReport r = cr.instrument[k];
+      bool first = true;
+      for (double* v : double_fields(r)) {
+        if (first) {  // t is the row's, once
+          first = false;
+          continue;
+        }
+        line += ',';
+        append_double(line, *v);
+      }
+      line += ',' + std::to_string(r.contacts) + ',';
+      append_double(line, r.tip_rotation);
+      line += ',' + std::to_string(r.tip_branch) + ',';
+      append_double(line, cr.device[k].f_normal);
+      line += ',';
+      append_double(line, cr.device[k].f_friction);
+      line += ',' + std::to_string(cr.device[k].contacts);
+    }
+    line += '\n';
+    f.write(line);
+  }
+  f.commit();
+}
+
 std::vector<TraceRow> read_trace_csv(const std::string& path) {
   using io_detail::parse_double;
   using io_detail::quoted;

@@ -11,6 +11,7 @@
 
 #include "angioforce/input_error.hpp"
 #include "angioforce/motion.hpp"
+#include "angioforce/sim/coaxial.hpp"
 #include "angioforce/sim/model.hpp"
 
 namespace af {
@@ -22,6 +23,12 @@ struct Scenario {
   nlohmann::json json;                   ///< the scenario after defaults and --set overrides
   ModelSpec spec;                        ///< ready for build_model
   std::optional<Trajectory> trajectory;  ///< the scenario's own trajectory, if it has one
+  /// a coaxial set (docs/scenario.md "Instrument sets"), outer first; empty for one instrument.
+  /// spec.instrument is then the outer one, and `trajectory` the outer one's motion
+  std::vector<InstrumentParams> instruments;
+  CoaxialParams coaxial;                 ///< contact between the instruments of the set
+  std::vector<Trajectory> trajectories;  ///< one per instrument of the set, if it has a trajectory
+  bool coaxial_set() const noexcept { return !instruments.empty(); }
 };
 
 /// (name, one-line description) of every built-in scenario, sorted by name.
@@ -41,6 +48,11 @@ Scenario load_scenario_text(const std::string& text,
 /// Reads a trajectory CSV with header `t,insertion,rotation` (s, m, rad). Throws InputError
 /// naming file and line.
 Trajectory load_trajectory_csv(const std::string& path);
+
+/// Reads the trajectory CSV of an instrument set of `n` instruments, header
+/// `t,insertion_0,rotation_0,...,insertion_{n-1},rotation_{n-1}` (s, m, rad; instrument 0 the
+/// outer one): one Trajectory per instrument. Throws InputError naming file and line.
+std::vector<Trajectory> load_set_trajectory_csv(const std::string& path, int n);
 
 /// Loads fusion weights written by `angioforce calibrate` (weights.json). Throws InputError.
 FusionWeights load_weights_json(const std::string& path);

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "angioforce/sim/coaxial.hpp"
 #include "angioforce/sim/model.hpp"
 
 namespace af {
@@ -15,6 +16,14 @@ const char* trace_header() noexcept;
 
 /// Writes reports to `path` (af::OutputFile). Throws af::OutputError when it cannot be written.
 void write_trace_csv(const std::string& path, const std::vector<StepReport>& reports);
+
+/// Header of an instrument set's trace (docs/output-files.md "Trace of an instrument set"): `t`,
+/// then for each instrument k (0 the outer one) every column of trace_header() after `t` with the
+/// suffix `_k`, then `f_device_normal_k,f_device_friction_k,device_contacts_k`.
+std::string set_trace_header(int n);
+
+/// Writes the reports of a set to `path` (af::OutputFile). Throws af::OutputError.
+void write_set_trace_csv(const std::string& path, const std::vector<CoaxialStepReport>& reports);
 
 /// One trace row as read back; a column that was empty (e.g. blood/viscous in a reference
 /// trace) reads as NaN.
