@@ -1,109 +1,96 @@
 #pragma once
-// Symmetric positive definite banded linear solver (L D L^T, lower band storage).
-//
-// Written by hand because Eigen has no banded Cholesky and the rod's system (3 DOF per node,
-// bending couples nodes two apart: half-bandwidth 8) is small enough that a short in-place
-// solver on preallocated storage beats pulling in LAPACK's dpbsv for it; it allocates nothing,
-// which the haptic path requires. Cost: O(n kd^2) to factor, O(n kd) to solve.
+// Linear solvers of the step: the rod's symmetric positive definite block-banded system
+// (positions) and the symmetric tridiagonal one (twist). Both allocate nothing.
 
-#include <algorithm>
-#include <cmath>
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <cstddef>
 #include <span>
 
 namespace af::detail {
 
-/// View of a band matrix, lower band stored by columns (LAPACK's 'L' band layout): column j
-/// holds A(i, j) for i in [j, j + kd] at band[j*(kd+1) + (i-j)], so that the entries the
-/// factorization and both substitutions walk are contiguous. Entries past row n - 1 at the end
-/// of the last columns are storage only.
-struct BandView {
-  double* band;
-  int n;
-  int kd;
-  double& at(int i, int j) const noexcept {
-    return band[static_cast<std::ptrdiff_t>(j) * (kd + 1) + (i - j)];
+/// Symmetric positive definite block-banded system of the rod: one 3x3 block per node (x, y, z
+/// of its position), coupled to the next node by a full 3x3 block (stretching, midpoint
+/// contact, bending) and to the node after that by a diagonal one (bending alone: its stencil
+/// is isotropic, coef_p coef_q I). Stored node by node, kBlockStride doubles per node:
+///   [0, 9)   D_i = A(i, i), column-major (full: both triangles are written)
+///   [9, 18)  B_i = A(i + 1, i), column-major
+///   [18, 21) c_i = diagonal of A(i + 2, i)
+/// B_i of the last node and c_i of the last two are storage only.
+constexpr int kBlockStride = 24;
+
+struct BlockBand {
+  double* data;
+  int n;  // nodes
+  double* node(int i) const noexcept {
+    return data + static_cast<std::ptrdiff_t>(i) * kBlockStride;
+  }
+  Eigen::Map<Eigen::Matrix3d> d(int i) const noexcept {
+    return Eigen::Map<Eigen::Matrix3d>(node(i));
+  }
+  Eigen::Map<Eigen::Matrix3d> b(int i) const noexcept {
+    return Eigen::Map<Eigen::Matrix3d>(node(i) + 9);
+  }
+  Eigen::Map<Eigen::Vector3d> c(int i) const noexcept {
+    return Eigen::Map<Eigen::Vector3d>(node(i) + 18);
   }
 };
 
-/// Factors the band in place as A = L D L^T (L unit lower triangular, D diagonal; the square-
-/// root-free Cholesky), with 1 / D(j) kept in place of each diagonal entry so that the solve
-/// multiplies instead of dividing. Returns false when a pivot is not positive (matrix not SPD),
-/// leaving the band partly overwritten.
+/// Factors the block band in place as A = L D L^T with 3x3 pivot blocks: D_i becomes the
+/// inverse of its Schur complement S_i (exactly symmetric: its cofactors are), B_i and c_i stay
+/// (L(i+1, i) = B_i S_i^-1 and L(i+2, i) = diag(c_i) S_i^-1 are applied from them in the solve).
+/// Returns false when a pivot block is not positive definite (leading minors), leaving the storage
+/// partly overwritten.
 ///
-/// Right-looking (column by column): once column j's pivot is known, its KD entries below are
-/// scaled by it and their outer product is taken off the trailing KD x KD triangle. The work of
-/// one column is independent and vectorizes; what chains the columns is one division and one
-/// multiply-subtract per column, where the row-by-row (left-looking) order chained every entry
-/// of a row on the one before.
-template <int KD>
-inline bool band_ldlt(const BandView& a) noexcept {
-  static_assert(KD >= 1);
-  constexpr int w = KD + 1;
+/// Written by hand over Eigen's fixed-size 3x3 blocks because Eigen has no banded Cholesky and
+/// its sparse LDL^T indexes every entry indirectly (and the free block changes size with the
+/// insertion). Per node: one 3x3 inverse (cofactors, one division) and four small products,
+/// all in registers; the scalar band L D L^T it replaces read and wrote the whole 8 x 8
+/// trailing triangle for each of the node's three columns, and chained three divisions.
+inline bool block_ldlt(const BlockBand& a) noexcept {
+  using Eigen::Matrix3d;
   const int n = a.n;
-  for (int j = 0; j < n; ++j) {
-    double* col = a.band + static_cast<std::ptrdiff_t>(j) * w;  // col[t] = A(j + t, j)
-    const double piv = col[0];
-    if (!(piv > 0.0)) return false;
-    const double inv = 1.0 / piv;
-    col[0] = inv;
-    const int m = std::min(KD, n - 1 - j);
-    // A(j + t, j + u) -= L(j + t, j) D(j) L(j + u, j) = L(j + t, j) A(j + u, j), at cu[t - u]
-    double a_col[KD];
-    if (m == KD) {
-      for (int t = 1; t <= KD; ++t) {
-        a_col[t - 1] = col[t];
-        col[t] *= inv;
-      }
-      for (int u = 1; u <= KD; ++u) {
-        double* cu = col + u * w;
-        const double au = a_col[u - 1];
-        for (int t = u; t <= KD; ++t) cu[t - u] -= col[t] * au;
-      }
-    } else {
-      for (int t = 1; t <= m; ++t) {
-        a_col[t - 1] = col[t];
-        col[t] *= inv;
-      }
-      for (int u = 1; u <= m; ++u) {
-        double* cu = col + u * w;
-        const double au = a_col[u - 1];
-        for (int t = u; t <= m; ++t) cu[t - u] -= col[t] * au;
-      }
-    }
+  for (int i = 0; i < n; ++i) {
+    auto di = a.d(i);
+    // the lower triangle only (as updated below): rounding leaves B S^-1 B^T a few ulps from
+    // symmetric, and an asymmetric pivot block would carry that on down the chain, amplified
+    // where the Schur complements are small next to the entries they come from (the free tip)
+    const Matrix3d s = di.selfadjointView<Eigen::Lower>();
+    // Sylvester's criterion on the (symmetric) Schur complement
+    const double m2 = s(0, 0) * s(1, 1) - s(0, 1) * s(0, 1);
+    const double det = s.determinant();
+    if (!(s(0, 0) > 0.0) || !(m2 > 0.0) || !(det > 0.0)) return false;
+    const Matrix3d inv = s.inverse();
+    di = inv;
+    if (i + 1 >= n) break;
+    const Matrix3d bi = a.b(i);
+    const Matrix3d x = inv * bi.transpose();  // S_i^-1 B_i^T
+    a.d(i + 1).noalias() -= bi * x;
+    if (i + 2 >= n) continue;
+    const Eigen::Vector3d ci = a.c(i);
+    a.b(i + 1).noalias() -= ci.asDiagonal() * x;
+    a.d(i + 2).noalias() -= (ci * ci.transpose()).cwiseProduct(inv);
   }
   return true;
 }
 
-/// Solves L D L^T x = b in place (b becomes x) with the factor from band_ldlt<KD>. Both
-/// substitutions run by columns, so that each unknown waits on one multiply-subtract of the
-/// one before it, not on a sum over the band.
-template <int KD>
-inline void band_ldlt_solve(const BandView& l, double* b) noexcept {
-  constexpr int w = KD + 1;
+/// Solves A x = r in place (r becomes x; 3 entries per node) with the factor of block_ldlt.
+inline void block_ldlt_solve(const BlockBand& l, double* r) noexcept {
+  using Eigen::Vector3d;
   const int n = l.n;
-  // forward substitution L y = b
-  for (int j = 0; j < n; ++j) {
-    const double* col = l.band + static_cast<std::ptrdiff_t>(j) * w;
-    const double y = b[j];
-    const int m = std::min(KD, n - 1 - j);
-    if (m == KD) {
-      for (int t = 1; t <= KD; ++t) b[j + t] -= col[t] * y;
-    } else {
-      for (int t = 1; t <= m; ++t) b[j + t] -= col[t] * y;
-    }
+  auto v = [r](int i) { return Eigen::Map<Vector3d>(r + 3 * i); };
+  // forward: y_i = r_i - L(i, i-1) y_{i-1} - L(i, i-2) y_{i-2}; keep z_i = S_i^-1 y_i
+  for (int i = 0; i < n; ++i) {
+    const Vector3d z = l.d(i) * v(i);
+    v(i) = z;
+    if (i + 1 < n) v(i + 1).noalias() -= l.b(i) * z;
+    if (i + 2 < n) v(i + 2) -= l.c(i).cwiseProduct(z);
   }
-  // back substitution L^T x = D^-1 y: x_j = y_j / D(j) - sum_{p > j} L(p, j) x_p, each sum
-  // taking its terms as the x_p become known (p from the bottom up)
-  for (int j = n - 1; j >= 0; --j) {
-    const double* col = l.band + static_cast<std::ptrdiff_t>(j) * w;
-    double sum = 0.0;
-    const int m = std::min(KD, n - 1 - j);
-    if (m == KD) {
-      for (int t = KD; t >= 1; --t) sum += col[t] * b[j + t];
-    } else {
-      for (int t = m; t >= 1; --t) sum += col[t] * b[j + t];
-    }
-    b[j] = b[j] * col[0] - sum;
+  // backward: x_i = z_i - S_i^-1 (B_i^T x_{i+1} + c_i x_{i+2})
+  for (int i = n - 2; i >= 0; --i) {
+    Vector3d w = l.b(i).transpose() * v(i + 1);
+    if (i + 2 < n) w += l.c(i).cwiseProduct(v(i + 2));
+    v(i).noalias() -= l.d(i) * w;
   }
 }
 

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "band_solver.hpp"
 #include "sim_internal.hpp"
 
 namespace af {
@@ -168,7 +169,7 @@ Workspace make_workspace(const Model& m) {
   const std::size_t ndof = 3 * n;
   Workspace w;
   w.samples.resize(n);
-  w.band.assign(ndof * (detail::kBand + 1), 0.0);
+  w.band.assign(n * detail::kBlockStride, 0.0);
   w.rhs.assign(ndof, 0.0);
   w.dx.assign(ndof, 0.0);
   w.f.assign(n, Vec3::Zero());

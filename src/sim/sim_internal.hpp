@@ -4,9 +4,6 @@
 
 namespace af::detail {
 
-/// Half-bandwidth of the rod system: 3 DOF per node, bending couples nodes two apart.
-constexpr int kBand = 8;
-
 /// A node leaves the sheath once it is this fraction of its distal edge past the access point
 /// (docs/physics.md §2: the clamp is a virtual node at the access point itself).
 constexpr double kFreeFraction = 0.1;

@@ -59,23 +59,13 @@ void place_in_sheath(const Model& m, State& s, double insertion, double rotation
 
 namespace {
 
-// add a 3x3 block to the symmetric band (stored by columns): a diagonal block (lower triangle)
-// at node bi, or the off-diagonal block (bi, bj), bi > bj, in full
-inline void add_diag_block(const BandView& a, int bi, const Mat3& blk) noexcept {
-  for (int c = 0; c < 3; ++c) {
-    double* col = &a.at(3 * bi + c, 3 * bi + c);
-    for (int r = c; r < 3; ++r) col[r - c] += blk(r, c);
-  }
+// add a 3x3 block to the block band: a diagonal block at node bi, or the coupling (e + 1, e)
+inline void add_diag_block(const BlockBand& a, int bi, const Mat3& blk) noexcept { a.d(bi) += blk; }
+inline void add_offdiag_block(const BlockBand& a, int e, const Mat3& blk) noexcept {
+  a.b(e) += blk;
 }
-inline void add_offdiag_block(const BandView& a, int bi, int bj, const Mat3& blk) noexcept {
-  const int off = 3 * (bi - bj);
-  for (int c = 0; c < 3; ++c) {
-    double* col = &a.at(3 * bj + c, 3 * bj + c);
-    for (int r = 0; r < 3; ++r) col[off + r - c] += blk(r, c);
-  }
-}
-inline void add_diag_scalar(const BandView& a, int bi, double v) noexcept {
-  for (int r = 0; r < 3; ++r) a.at(3 * bi + r, 3 * bi + r) += v;
+inline void add_diag_scalar(const BlockBand& a, int bi, double v) noexcept {
+  a.d(bi).diagonal().array() += v;
 }
 inline Vec3 get3(const std::vector<double>& v, int i) noexcept {
   return {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
@@ -491,17 +481,16 @@ void calc_elastic_forces(StepCtx& c) noexcept {
 
 // assemble (M/dt^2 + C/dt + K) dx = M v/dt + f for the free rows
 void assemble_system(StepCtx& c) noexcept {
-  using detail::kBand;
   const Model& m = c.m;
   Workspace& w = c.w;
   const State& s = c.s;
   const int n = c.n;
   const double dt = c.dt;
   const int n0 = std::max(0, c.k - 1);
-  // the band is stored by columns: rows from 3 n0 on reach back kBand columns before it
-  const int c0 = std::max(0, 3 * n0 - kBand);
-  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(c0) * (kBand + 1), w.band.end(), 0.0);
-  const BandView a{w.band.data(), 3 * n, kBand};
+  // blocks from two nodes before the first free one on: the solve reads their coupling to it
+  const int b0 = std::max(0, c.k - 2);
+  std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(b0) * kBlockStride, w.band.end(), 0.0);
+  const BlockBand a{w.band.data(), n};
   for (int i = n0; i < n; ++i) {
     add_diag_scalar(a, i, m.mass[i] / (dt * dt));
     if (i < c.k) continue;
@@ -524,7 +513,7 @@ void assemble_system(StepCtx& c) noexcept {
                              (w.mid_cf[e] / dt) * (Mat3::Identity() - nnt));
     add_diag_block(a, e, blk);
     add_diag_block(a, e + 1, blk);
-    add_offdiag_block(a, e + 1, e, blk);
+    add_offdiag_block(a, e, blk);
   }
   for (int e = c.k - 1; e + 1 < n; ++e) {
     const double l = w.edge_l[e];
@@ -535,9 +524,10 @@ void assemble_system(StepCtx& c) noexcept {
     const Mat3 hs = ks * (tt + std::max(0.0, 1.0 - m.edge_len[e] / l) * (Mat3::Identity() - tt));
     add_diag_block(a, e, hs);
     add_diag_block(a, e + 1, hs);
-    add_offdiag_block(a, e + 1, e, -hs);
+    add_offdiag_block(a, e, -hs);
   }
-  // bending: constant Hessian weight coef_p coef_q I, with Rayleigh damping beta K / dt
+  // bending: constant Hessian weight coef_p coef_q I, with Rayleigh damping beta K / dt; it
+  // couples a node to the one two along only through this isotropic term (a diagonal block)
   const double damp = 1.0 + m.spec.stiffness_damping / dt;
   for (int j = -1; j < n - 1; ++j) {
     if (j >= 0 && j < c.k) j = c.k;
@@ -549,7 +539,14 @@ void assemble_system(StepCtx& c) noexcept {
       for (int q = 0; q < 3; ++q) {
         if (jt.node[q] < 0 || jt.node[q] > jt.node[p]) continue;
         const double v = kw * jt.coef[p] * jt.coef[q];
-        for (int r = 0; r < 3; ++r) a.at(3 * jt.node[p] + r, 3 * jt.node[q] + r) += v;
+        const int np = jt.node[p], nq = jt.node[q];
+        if (np == nq) {
+          add_diag_scalar(a, np, v);
+        } else if (np == nq + 1) {
+          a.b(nq).diagonal().array() += v;
+        } else {
+          a.c(nq).array() += v;
+        }
       }
     }
   }
@@ -559,23 +556,24 @@ void assemble_system(StepCtx& c) noexcept {
   }
 }
 
-// eliminate the known sheath increments and solve the free block by banded L D L^T
+// eliminate the known sheath increments and solve the free block by block L D L^T
 void solve_positions(StepCtx& c) noexcept {
-  using detail::kBand;
   Workspace& w = c.w;
-  const int ndof = 3 * c.n;
-  const int kdof = 3 * c.k;
-  const BandView a{w.band.data(), ndof, kBand};
-  for (int r = kdof; r < std::min(ndof, kdof + kBand); ++r) {
-    for (int col = std::max(0, r - kBand); col < kdof; ++col) w.rhs[r] -= a.at(r, col) * w.dx[col];
-  }
-  if (kdof >= ndof) return;
-  const BandView af{w.band.data() + static_cast<std::size_t>(kdof) * (kBand + 1), ndof - kdof,
-                    kBand};
-  c.ok = band_ldlt<kBand>(af);
+  const int n = c.n;
+  const int k = c.k;
+  const BlockBand a{w.band.data(), n};
+  if (k >= n) return;
+  // the free rows coupled to sheath nodes: node k to k - 1 (B) and k - 2 (c), node k + 1 to k - 1
+  auto rhs = [&](int i) { return Eigen::Map<Vec3>(w.rhs.data() + 3 * i); };
+  auto dx = [&](int i) { return Eigen::Map<const Vec3>(w.dx.data() + 3 * i); };
+  if (k >= 1) rhs(k).noalias() -= a.b(k - 1) * dx(k - 1);
+  if (k >= 2) rhs(k) -= a.c(k - 2).cwiseProduct(dx(k - 2));
+  if (k >= 1 && k + 1 < n) rhs(k + 1) -= a.c(k - 1).cwiseProduct(dx(k - 1));
+  const BlockBand af{a.node(k), n - k};
+  c.ok = block_ldlt(af);
   if (!c.ok) return;
-  band_ldlt_solve<kBand>(af, w.rhs.data() + kdof);
-  for (int r = kdof; r < ndof; ++r) w.dx[r] = w.rhs[r];
+  block_ldlt_solve(af, w.rhs.data() + 3 * k);
+  std::copy(w.rhs.begin() + 3 * k, w.rhs.end(), w.dx.begin() + 3 * k);
 }
 
 // update positions and velocities. The sheath's force on the rod follows from the momentum

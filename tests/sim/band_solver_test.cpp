@@ -1,5 +1,5 @@
-// The rod's banded SPD solver (src/sim/band_solver.hpp) against Eigen's dense Cholesky, for the
-// rod's half-bandwidth 8 and another one.
+// The rod's block-banded SPD solver (src/sim/band_solver.hpp) against Eigen's dense Cholesky:
+// 3x3 blocks per node, a full block to the next node and a diagonal one to the node after.
 #include "band_solver.hpp"
 
 #include <gtest/gtest.h>
@@ -11,40 +11,58 @@
 
 namespace {
 
-// a random SPD band matrix of half-bandwidth kd (diagonally dominant), as dense and as band
+using af::detail::BlockBand;
+using af::detail::kBlockStride;
+
+// a random SPD block band (diagonally dominant), as dense and as blocks
 struct Problem {
   Eigen::MatrixXd dense;
   std::vector<double> band;
   Eigen::VectorXd rhs;
 };
 
-Problem make_problem(int n, int kd, unsigned seed) {
+Problem make_problem(int n, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int nd = 3 * n;
   Problem p;
-  p.dense = Eigen::MatrixXd::Zero(n, n);
-  for (int i = 0; i < n; ++i)
-    for (int j = std::max(0, i - kd); j < i; ++j) p.dense(i, j) = p.dense(j, i) = u(rng);
-  for (int i = 0; i < n; ++i) p.dense(i, i) = 2.0 * kd + 1.0 + u(rng);
-  p.band.assign(static_cast<std::size_t>(n) * (kd + 1), 0.0);
-  const af::detail::BandView v{p.band.data(), n, kd};
-  for (int i = 0; i < n; ++i)
-    for (int j = std::max(0, i - kd); j <= i; ++j) v.at(i, j) = p.dense(i, j);
-  p.rhs = Eigen::VectorXd::NullaryExpr(n, [&](Eigen::Index) { return u(rng); });
+  p.dense = Eigen::MatrixXd::Zero(nd, nd);
+  for (int i = 0; i < n; ++i) {
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < r; ++q)
+        p.dense(3 * i + r, 3 * i + q) = p.dense(3 * i + q, 3 * i + r) = u(rng);
+    if (i + 1 < n)
+      for (int r = 0; r < 3; ++r)
+        for (int q = 0; q < 3; ++q)
+          p.dense(3 * (i + 1) + r, 3 * i + q) = p.dense(3 * i + q, 3 * (i + 1) + r) = u(rng);
+    if (i + 2 < n)
+      for (int r = 0; r < 3; ++r)
+        p.dense(3 * (i + 2) + r, 3 * i + r) = p.dense(3 * i + r, 3 * (i + 2) + r) = u(rng);
+  }
+  // at most 2 + 3 + 3 + 1 + 1 = 10 off-diagonal entries of size <= 1 in a row
+  for (int r = 0; r < nd; ++r) p.dense(r, r) = 11.0 + u(rng);
+  p.band.assign(static_cast<std::size_t>(n) * kBlockStride, 0.0);
+  const BlockBand v{p.band.data(), n};
+  for (int i = 0; i < n; ++i) {
+    v.d(i) = p.dense.block<3, 3>(3 * i, 3 * i);
+    if (i + 1 < n) v.b(i) = p.dense.block<3, 3>(3 * (i + 1), 3 * i);
+    if (i + 2 < n) v.c(i) = p.dense.block<3, 3>(3 * (i + 2), 3 * i).diagonal();
+  }
+  p.rhs = Eigen::VectorXd::NullaryExpr(nd, [&](Eigen::Index) { return u(rng); });
   return p;
 }
 
-// sizes below, at and above the bandwidth (the tail loop and the unrolled one)
+// node counts 1 and 2 (no second coupling), and longer chains
 class BandSolver : public ::testing::TestWithParam<int> {};
 
-template <int KD>
-void expect_matches_dense(int n, unsigned seed) {
-  const Problem p = make_problem(n, KD, seed);
+TEST_P(BandSolver, MatchesDenseSolve) {
+  const int n = GetParam();
+  const Problem p = make_problem(n, 7u + n);
   std::vector<double> band = p.band;
-  const af::detail::BandView v{band.data(), n, KD};
-  ASSERT_TRUE(af::detail::band_ldlt<KD>(v));
+  const BlockBand v{band.data(), n};
+  ASSERT_TRUE(af::detail::block_ldlt(v));
   Eigen::VectorXd x = p.rhs;
-  af::detail::band_ldlt_solve<KD>(v, x.data());
+  af::detail::block_ldlt_solve(v, x.data());
   const Eigen::VectorXd ref = p.dense.llt().solve(p.rhs);
   // expected: the dense solution; tolerance: a few ulps times the condition (about 3 here)
   EXPECT_LE((x - ref).lpNorm<Eigen::Infinity>(), 1e-13 * ref.lpNorm<Eigen::Infinity>());
@@ -53,31 +71,25 @@ void expect_matches_dense(int n, unsigned seed) {
             1e-13 * p.rhs.lpNorm<Eigen::Infinity>());
 }
 
-TEST_P(BandSolver, MatchesDenseSolve) { expect_matches_dense<8>(GetParam(), 7u + GetParam()); }
-
-TEST_P(BandSolver, OtherBandwidthMatchesDenseSolve) {
-  expect_matches_dense<3>(GetParam(), 13u + GetParam());
-}
-
-INSTANTIATE_TEST_SUITE_P(Sizes, BandSolver, ::testing::Values(1, 5, 8, 9, 30, 600));
+INSTANTIATE_TEST_SUITE_P(Sizes, BandSolver, ::testing::Values(1, 2, 3, 5, 30, 200, 1024));
 
 TEST(BandSolverTest, RejectsMatrixThatIsNotPositiveDefinite) {
-  Problem p = make_problem(40, 8, 3u);
-  const af::detail::BandView v{p.band.data(), 40, 8};
-  v.at(20, 20) = -1.0;  // expected: a non-positive pivot at row 20 at the latest
-  EXPECT_FALSE(af::detail::band_ldlt<8>(v));
+  Problem p = make_problem(40, 3u);
+  const BlockBand v{p.band.data(), 40};
+  v.d(20)(1, 1) = -1.0;  // expected: a pivot block that is not positive definite at node 20
+  EXPECT_FALSE(af::detail::block_ldlt(v));
 }
 
 TEST(BandSolverTest, SameInputSameBits) {
   // the step must be bit-for-bit repeatable: two solves of one system agree exactly
-  const Problem p = make_problem(300, 8, 21u);
+  const Problem p = make_problem(300, 21u);
   std::vector<double> b1 = p.band, b2 = p.band;
   Eigen::VectorXd x1 = p.rhs, x2 = p.rhs;
-  ASSERT_TRUE(af::detail::band_ldlt<8>(af::detail::BandView{b1.data(), 300, 8}));
-  ASSERT_TRUE(af::detail::band_ldlt<8>(af::detail::BandView{b2.data(), 300, 8}));
-  af::detail::band_ldlt_solve<8>(af::detail::BandView{b1.data(), 300, 8}, x1.data());
-  af::detail::band_ldlt_solve<8>(af::detail::BandView{b2.data(), 300, 8}, x2.data());
-  EXPECT_EQ(0, std::memcmp(x1.data(), x2.data(), 300 * sizeof(double)));
+  ASSERT_TRUE(af::detail::block_ldlt(BlockBand{b1.data(), 300}));
+  ASSERT_TRUE(af::detail::block_ldlt(BlockBand{b2.data(), 300}));
+  af::detail::block_ldlt_solve(BlockBand{b1.data(), 300}, x1.data());
+  af::detail::block_ldlt_solve(BlockBand{b2.data(), 300}, x2.data());
+  EXPECT_EQ(0, std::memcmp(x1.data(), x2.data(), 900 * sizeof(double)));
 }
 
 }  // namespace

@@ -186,7 +186,7 @@ inline void set_time(State& s, double t) noexcept {
 /// Scratch memory for `step`, allocated once.
 struct Workspace {
   std::vector<LumenSample> samples;       ///< lumen answers for the free nodes
-  std::vector<double> band;               ///< banded system matrix (3 DOF per node, half-band 8)
+  std::vector<double> band;               ///< block-banded system matrix (3x3 blocks per node)
   std::vector<double> rhs;                ///< [N] right-hand side, then the solution dx [m]
   std::vector<double> dx;                 ///< [m] position increments of all nodes
   std::vector<Vec3> f;                    ///< [N] explicit forces per node at the start of the step
