@@ -638,20 +638,22 @@ void transport_frames(StepCtx& c) noexcept {
   State& s = c.s;
   const int ne = c.n - 1;
   const Vec3& d = c.m.spec.access.direction;
+  // one pass: edge e's new tangent and director, then the reference twist at node e from edge
+  // e - 1's (already new) ones; one reciprocal per normalization instead of three divisions
+  w.ref_twist[0] = 0.0;
   for (int e = 0; e < ne; ++e) {
     const Vec3 dv = s.x[e + 1] - s.x[e];
     const double l = dv.norm();
-    const Vec3 t = l > 0.0 ? Vec3(dv / l) : d;
+    const Vec3 t = l > 0.0 ? Vec3((1.0 / l) * dv) : d;
     Vec3 a = transport(w.tangent[e], t, s.ref_dir[e]);
     a -= a.dot(t) * t;  // keep it exactly orthogonal and unit
     const double na = a.norm();
-    s.ref_dir[e] = na > 1e-12 ? Vec3(a / na) : any_orthogonal(t);
+    const Vec3 r = na > 1e-12 ? Vec3((1.0 / na) * a) : any_orthogonal(t);
+    s.ref_dir[e] = r;
     w.tangent[e] = t;
-  }
-  w.ref_twist[0] = 0.0;
-  for (int i = 1; i < ne; ++i) {
-    const Vec3 pa = transport(w.tangent[i - 1], w.tangent[i], s.ref_dir[i - 1]);
-    w.ref_twist[i] = std::atan2(pa.cross(s.ref_dir[i]).dot(w.tangent[i]), pa.dot(s.ref_dir[i]));
+    if (e == 0) continue;
+    const Vec3 pa = transport(w.tangent[e - 1], t, s.ref_dir[e - 1]);
+    w.ref_twist[e] = std::atan2(pa.cross(r).dot(t), pa.dot(r));
   }
 }
 
