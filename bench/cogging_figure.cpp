@@ -1,9 +1,10 @@
 // Figure of the insertion ripple ("cogging") of the hand force in the `bend` experiment of
-// tests/sim/cogging_test.cpp: pushes the paper's catheter (200 nodes) at 5, 20 and 100 mm/s and
-// plots f_proximal and f_fused minus their 100 ms moving average against the insertion, over the
-// steady push (95-120 mm). The test's arc is built of 0.25 deg segments; the same rod on the
-// phantom's default 2 deg arc (a wall crease every 1.05 mm) is drawn dashed, to show the texture
-// of the wall's facets. Prints the peak to peak and the line at v/h of every curve, and writes
+// tests/sim/cogging_test.cpp: pushes the shipped `bend` scenario (the paper's catheter, 200
+// nodes) at 5, 20 and 100 mm/s and plots f_proximal and f_fused minus their 100 ms moving average
+// against the insertion, over the steady push (95-120 mm). The scenario's lumen is the exact arc
+// (BendLumen); the same rod in the polyline lumen of the phantom's default 2 deg arc (a TubeLumen
+// with a wall crease every 1.05 mm, what the scenario used before) is drawn dashed, to show the
+// texture of the facets. Prints the peak to peak and the line at v/h of every curve, and writes
 // cogging.svg (f_proximal), cogging_fused.svg and cogging.csv into the given directory.
 //   build/bin/cogging_figure build/cogging
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "angioforce/calib/svg_plot.hpp"
+#include "angioforce/io/scenario.hpp"
 #include "angioforce/output/output_file.hpp"
 #include "angioforce/sim/simulate.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
@@ -26,22 +28,21 @@ namespace {
 constexpr double kSteadyFrom = 0.095;  // [m] insertion: the steady push (cogging_test.cpp)
 constexpr double kSteadyTo = 0.12;     // [m]
 
-af::Model bend_model(double arc_step) {
-  af::BendParams bp;
-  bp.inlet_length = 0.02;
-  bp.bend_radius = 0.03;
-  bp.bend_angle = 30.0 * af::kPi / 180.0;
-  bp.outlet_length = 0.08;
-  bp.radius = 4e-3;
-  bp.max_arc_step = arc_step;
-  const af::Phantom ph = af::make_bend(bp);
-  af::ModelSpec spec;
-  spec.lumen = std::make_shared<af::TubeLumen>(ph.tree);
-  spec.access = ph.access;
-  spec.instrument = af::instrument_preset("paper-catheter");
-  spec.instrument.length = 0.2;
-  spec.instrument.n_nodes = 200;
-  return af::build_model(spec);
+// the shipped scenario; with `polyline`, its lumen replaced by the TubeLumen of the phantom's
+// 2 deg polyline
+af::Model bend_model(bool polyline) {
+  af::Scenario sc = af::load_scenario("bend");
+  if (polyline) {
+    af::BendParams bp;
+    bp.inlet_length = 0.02;
+    bp.bend_radius = 0.03;
+    bp.bend_angle = 30.0 * af::kPi / 180.0;
+    bp.outlet_length = 0.08;
+    bp.radius = 4e-3;
+    bp.max_arc_step = 2.0 * af::kPi / 180.0;
+    sc.spec.lumen = std::make_shared<af::TubeLumen>(af::make_bend(bp).tree);
+  }
+  return af::build_model(sc.spec);
 }
 
 struct Curve {
@@ -89,8 +90,8 @@ Curve residual_curve(const af::Model& m, const std::vector<af::StepReport>& repo
 int main(int argc, char** argv) {
   try {
     const std::string dir = argc > 1 ? argv[1] : ".";
-    const af::Model fine = bend_model(0.25 * af::kPi / 180.0);
-    const af::Model coarse = bend_model(2.0 * af::kPi / 180.0);
+    const af::Model fine = bend_model(false);
+    const af::Model coarse = bend_model(true);
     af::calib::PlotSpec prox, fused;
     prox.id = "cogging-proximal";
     prox.title = "bend, paper catheter, 200 nodes: f_proximal minus its 100 ms moving average";
@@ -108,7 +109,7 @@ int main(int argc, char** argv) {
       const std::string speed = std::to_string(static_cast<int>(v * 1e3 + 0.5)) + " mm/s";
       for (const af::Model* m : {&fine, &coarse}) {
         const bool is_fine = m == &fine;
-        const std::string arc = is_fine ? ", 0.25 deg arc" : ", 2 deg arc";
+        const std::string arc = is_fine ? ", exact arc" : ", 2 deg polyline";
         const auto reports = af::simulate(*m, af::make_constant_speed(v, 0.125 / v));
         for (const bool f : {false, true}) {
           Curve c = residual_curve(*m, reports, v, f, csv,

@@ -12,10 +12,12 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include "angioforce/instrument/instrument.hpp"
 #include "angioforce/mesh/mesh_vessel.hpp"
+#include "angioforce/vessel/bend_lumen.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
 #include "builtin.hpp"
 #include "ranges.hpp"
@@ -418,6 +420,7 @@ VesselResult read_vessel(Obj& root) {
   Obj v = root.object("vessel");
   v.opt_string("type");
   Phantom ph;
+  std::optional<BendParams> bend;  // the bend is answered analytically (BendLumen)
   try {
     if (type == "straight") {
       StraightParams p;
@@ -446,6 +449,7 @@ VesselResult read_vessel(Obj& root) {
       p.wall_thickness = v.number("wall_thickness_m", p.wall_thickness, positive());
       p.flow_rate = v.flow("flow_rate", p.flow_rate);
       ph = make_bend(p);
+      bend = p;
     } else if (type == "aortic-arch") {
       AorticArchParams p;
       p.scale = v.number("scale", p.scale, positive());
@@ -470,6 +474,7 @@ VesselResult read_vessel(Obj& root) {
   const AccessPort access = read_access(v, ph.access);
   v.finish();
   try {
+    if (bend) return {std::make_shared<const BendLumen>(*bend), access};
     return {std::make_shared<const TubeLumen>(std::move(ph.tree)), access};
   } catch (const std::invalid_argument& e) {
     fail(ctx, std::string("vessel: ") + e.what());

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "angioforce/forces/forces.hpp"
+#include "angioforce/vessel/bend_lumen.hpp"
 #include "angioforce/vessel/tube_lumen.hpp"
 
 namespace af::reference_detail {
@@ -236,7 +237,8 @@ ChainLayout calc_layout(const Model& m, const ReferenceOptions& opt, double max_
   require(m.spec.dt > 0.0 && std::isfinite(m.spec.dt), "model dt must be > 0 (use build_model)");
   if (opt.with_wall) {
     require(m.spec.lumen != nullptr, "the model has no vessel lumen");
-    require(dynamic_cast<const TubeLumen*>(m.spec.lumen.get()) != nullptr,
+    require(dynamic_cast<const TubeLumen*>(m.spec.lumen.get()) != nullptr ||
+                dynamic_cast<const BendLumen*>(m.spec.lumen.get()) != nullptr,
             "only procedural (tube) lumens can be rebuilt in MuJoCo; mesh/CT lumens are out of "
             "scope of the reference engine");
   }

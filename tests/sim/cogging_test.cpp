@@ -13,11 +13,10 @@
 #include <cmath>
 #include <complex>
 #include <cstdio>
-#include <memory>
 #include <vector>
 
+#include "angioforce/io/scenario.hpp"
 #include "angioforce/sim/simulate.hpp"
-#include "angioforce/vessel/tube_lumen.hpp"
 
 namespace af {
 namespace {
@@ -49,22 +48,11 @@ Residual residual_of(const std::vector<double>& t, const std::vector<double>& x,
   return {mx - mn, count > 0 ? 2.0 * std::abs(acc) / count : 0.0};
 }
 
+// the shipped `bend` scenario, loaded as `angioforce simulate --scenario bend` loads it: its
+// lumen answers the arc exactly (BendLumen), so the wall has no facets for the rod to feel
 Model bend_model() {
-  BendParams bp;
-  bp.inlet_length = 0.02;
-  bp.bend_radius = 0.03;
-  bp.bend_angle = 30.0 * kPi / 180.0;
-  bp.outlet_length = 0.08;
-  bp.radius = 4e-3;
-  bp.max_arc_step = 0.25 * kPi / 180.0;
-  static const Phantom ph = make_bend(bp);
-  ModelSpec spec;
-  spec.lumen = std::make_shared<TubeLumen>(ph.tree);
-  spec.access = ph.access;
-  spec.instrument = instrument_preset("paper-catheter");
-  spec.instrument.length = 0.2;
-  spec.instrument.n_nodes = 200;
-  return build_model(spec);
+  const Scenario sc = load_scenario("bend");
+  return build_model(sc.spec);
 }
 
 struct Ripple {
