@@ -3,10 +3,10 @@
 // stay within 2 mN peak to peak over the steady push, and the residual has no spectral line at
 // the node-passage frequency v/h above 0.5 mN (docs/physics.md §2, §6).
 //
-// The arc of the bend is built of 0.25 deg segments. With the phantom's default 2 deg the tube
-// wall has a crease every 1.05 mm, about one node spacing, and the rod sliding over those
-// creases carries 2.1 to 2.8 mN p-p: the wall's facets, not the rod's nodes (the same rod on
-// the finer arc: 0.2 to 0.6 mN; bench/cogging_figure draws both).
+// It runs the shipped scenario, whose lumen answers the arc exactly (BendLumen). In the
+// TubeLumen of the phantom's 2 deg polyline the wall has a crease every 1.05 mm, about one node
+// spacing, and the rod sliding over those creases carries 2.1 to 2.7 mN p-p: the wall's facets,
+// not the rod's nodes (bench/cogging_figure draws both).
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -98,9 +98,10 @@ struct BendParams {
   double radius = 4.0e-3;          ///< [m] lumen radius
   double wall_thickness = 0.4e-3;  ///< [m]
   double flow_rate = 0.0;          ///< [m^3/s]
-  /// [rad] largest turn of one centerline segment in the arc. The tube is a union of straight
-  /// segments, so its wall has a crease every bend_radius * max_arc_step (1.05 mm at 2 deg
-  /// and 30 mm): a rod sliding along the wall feels them (docs/physics.md §6).
+  /// [rad] largest turn of one centerline segment in the arc. A TubeLumen of this polyline is a
+  /// union of straight segments, so its wall has a crease every bend_radius * max_arc_step
+  /// (1.05 mm at 2 deg and 30 mm) that a rod sliding along the wall feels (docs/physics.md §6);
+  /// BendLumen (bend_lumen.hpp) answers the arc exactly and keeps this polyline as its centerline.
   double max_arc_step = 2.0 * kPi / 180.0;
 };
 Phantom make_bend(const BendParams& p);
