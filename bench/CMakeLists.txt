@@ -6,7 +6,7 @@ function(af_bench name)
   target_compile_definitions(${name} PRIVATE AF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              AF_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 endfunction()
-foreach(b step mesh reference runtime capi)
+foreach(b step mesh reference runtime capi lumen)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${b}.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${b}.cmake)
   endif()
