@@ -1,7 +1,8 @@
 # af_io: scenario files, trajectory and trace CSV, weights.json (docs/scenario.md).
 
 # Built-in scenarios, compiled in. The list is explicit (no GLOB): a new built-in is added here.
-set(AF_BUILTIN_SCENARIOS straight stenosis bend aortic-arch straight-flow)
+set(AF_BUILTIN_SCENARIOS straight stenosis bend aortic-arch straight-flow arch-left-subclavian
+    arch-left-common-carotid arch-descending-aorta)
 set(af_scenario_files "")
 foreach(name ${AF_BUILTIN_SCENARIOS})
   list(APPEND af_scenario_files ${PROJECT_SOURCE_DIR}/scenarios/${name}.json)

@@ -871,6 +871,53 @@ std::optional<Trajectory> read_trajectory(Obj& root) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// task (docs/scenario.md "task"): a target depth in a named branch of the vessel's centerline
+
+std::optional<TaskSpec> read_task(Obj& root, const CenterlineTree& tree) {
+  if (!root.has("task")) {
+    root.find("task");
+    return std::nullopt;
+  }
+  Obj t = root.object("task");
+  TaskSpec task;
+  {
+    Obj g = t.object("target");
+    std::string names;
+    for (const Branch& b : tree.branches) names += (names.empty() ? "" : ", ") + b.name;
+    task.target_branch = g.required_string("branch", "a centerline branch: " + names);
+    for (std::size_t i = 0; i < tree.branches.size(); ++i) {
+      if (tree.branches[i].name == task.target_branch) {
+        task.target_branch_index = static_cast<int>(i);
+        break;
+      }
+    }
+    if (task.target_branch_index < 0) {
+      if (names.size() > 400) names = names.substr(0, 400) + "...";
+      fail(t.ctx(), g.key_path("branch") + " = \"" + task.target_branch +
+                        "\" names no branch of the vessel (branches: " + names + ")");
+    }
+    const double len =
+        branch_length(tree.branches[static_cast<std::size_t>(task.target_branch_index)]);
+    task.target_depth = g.number("depth_m", task.target_depth, range(0.0, len));
+    task.tolerance = g.number("tolerance_m", task.tolerance, range(0.0, 0.1, true));
+    g.finish();
+  }
+  task.name = t.string("name", "Reach " + task.target_branch);
+  task.description = t.string("description", "");
+  task.time_allowed =
+      t.number("time_allowed_s", task.time_allowed, range(0.0, io_detail::kMaxDuration, true));
+  task.wall_force_limit =
+      t.number("wall_force_limit_n", task.wall_force_limit, range(0.0, 100.0, true));
+  task.hold_time = t.number("hold_s", task.hold_time, range(0.0, 60.0, true));
+  if (task.hold_time >= task.time_allowed)
+    fail(t.ctx(), t.key_path("hold_s") + " = " + io_detail::format_double(task.hold_time) +
+                      " must be less than task.time_allowed_s = " +
+                      io_detail::format_double(task.time_allowed));
+  t.finish();
+  return task;
+}
+
+// ---------------------------------------------------------------------------------------------
 // overrides
 
 std::vector<std::string> split_path(const std::string& path) {
@@ -1051,6 +1098,7 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   } else {
     sc.trajectory = read_trajectory(root);
   }
+  sc.task = read_task(root, spec.lumen->centerline());
   root.finish();
   if (sc.trajectory && !sc.coaxial_set())
     check_insertion_fits(ctx, *sc.trajectory, spec.instrument.length);

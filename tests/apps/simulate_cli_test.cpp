@@ -33,7 +33,14 @@ class Cli : public test::CliTest {
 
 TEST_F(Cli, ScenariosListsEveryBuiltinOnOneLineEach) {
   ASSERT_EQ(run("scenarios"), 0) << err_;
-  const char* names[] = {"aortic-arch", "bend", "stenosis", "straight", "straight-flow"};
+  const char* names[] = {"aortic-arch",
+                         "arch-descending-aorta",
+                         "arch-left-common-carotid",
+                         "arch-left-subclavian",
+                         "bend",
+                         "stenosis",
+                         "straight",
+                         "straight-flow"};
   std::size_t pos = 0;
   for (const char* name : names) {
     const std::size_t nl = out_.find('\n', pos);

@@ -17,7 +17,13 @@ using test::error_of;
 using test::TempDir;
 using test::write_file;
 
-constexpr const char* kBuiltins[] = {"aortic-arch", "bend", "stenosis", "straight",
+constexpr const char* kBuiltins[] = {"aortic-arch",
+                                     "arch-descending-aorta",
+                                     "arch-left-common-carotid",
+                                     "arch-left-subclavian",
+                                     "bend",
+                                     "stenosis",
+                                     "straight",
                                      "straight-flow"};
 
 TEST(BuiltinScenarios, AreListedSortedWithDescriptions) {

@@ -1,5 +1,6 @@
 #pragma once
-/// Scenario files (JSON, docs/scenario.md): vessel, instrument, forces, fusion, sim, trajectory.
+/// Scenario files (JSON, docs/scenario.md): vessel, instrument, forces, fusion, sim, trajectory,
+/// task.
 /// Built-in scenarios are compiled into the library from scenarios/*.json.
 
 #include <nlohmann/json.hpp>
@@ -13,6 +14,7 @@
 #include "angioforce/motion.hpp"
 #include "angioforce/sim/coaxial.hpp"
 #include "angioforce/sim/model.hpp"
+#include "angioforce/task_spec.hpp"
 
 namespace af {
 
@@ -29,6 +31,7 @@ struct Scenario {
   CoaxialParams coaxial;                 ///< contact between the instruments of the set
   std::vector<Trajectory> trajectories;  ///< one per instrument of the set, if it has a trajectory
   bool coaxial_set() const noexcept { return !instruments.empty(); }
+  std::optional<TaskSpec> task;          ///< the training task, if it has one (docs/scenario.md)
 };
 
 /// (name, one-line description) of every built-in scenario, sorted by name.
