@@ -18,8 +18,9 @@ void feed_like_simulate(const Model& m, State& s, Workspace& w, const DeviceInpu
 std::unique_ptr<Scene> build_scene(const SceneSpec& spec, const std::string& device_name) {
   if (!(spec.rate > 0 && std::isfinite(spec.rate)))
     throw std::invalid_argument("rate " + std::to_string(spec.rate) + " Hz must be > 0");
-  auto sc = std::unique_ptr<Scene>(new Scene{spec, load_scenario(spec.scenario, spec.overrides),
-                                             Model{}, State{}, Workspace{}, nullptr, ""});
+  auto sc =
+      std::unique_ptr<Scene>(new Scene{spec, load_scenario(spec.scenario, spec.overrides), Model{},
+                                       State{}, Workspace{}, nullptr, "", TaskTracker{}});
   ModelSpec ms = sc->scenario.spec;
   ms.dt = 1.0 / spec.rate;
   if (spec.weights) ms.fusion = *spec.weights;
@@ -39,6 +40,11 @@ std::unique_ptr<Scene> build_scene(const SceneSpec& spec, const std::string& dev
     sc->model.spec.lumen->display_surface(info->surface_vertices, info->surface_triangles);
   }
   info->max_deformation = sc->model.spec.forces.collision.max_deformation;
+  info->task = sc->scenario.task;
+  // without a task, exceedances count above the default limit of task.wall_force_limit_n
+  if (sc->model.spec.lumen)
+    sc->task = TaskTracker(sc->scenario.task, sc->model.spec.lumen->centerline(),
+                           TaskSpec{}.wall_force_limit);
   sc->info = std::move(info);
   nlohmann::json j = scene_spec_to_json(spec);
   j["scenario_json"] = sc->scenario.json;

@@ -10,6 +10,7 @@
 
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/runtime/live.hpp"
+#include "angioforce/runtime/task.hpp"
 #include "angioforce/sim/model.hpp"
 
 namespace af::detail {
@@ -34,6 +35,8 @@ struct Scene {
   Workspace workspace;
   std::shared_ptr<const SceneInfo> info;
   std::string json;  ///< the scene record
+  TaskTracker
+      task;  ///< the scenario's task and the procedure metrics (updated by the haptic thread)
 };
 
 /// Loads, builds and prepares a scene. Throws af::InputError / std::invalid_argument.

@@ -197,6 +197,8 @@ struct HapticSession::Impl::HapticLoop {
   StepResult step_scene(const DeviceInput& input) noexcept;
   void update_metrics() noexcept;
   ChannelDemand calc_demand() const noexcept;
+  void query_tip() noexcept;
+  void update_task() noexcept;
   Command calc_command() noexcept;
   void send_command(std::int64_t now, std::int64_t sequence, const Command& cmd) noexcept;
   void publish_snapshot(double speed, const Command& cmd) noexcept;
@@ -233,6 +235,7 @@ struct HapticSession::Impl::HapticLoop {
   std::int64_t j_ = 0;  // steps in this scene
   DeviceInput vin_;
   std::int32_t tip_hint_ = -1;
+  std::int32_t wall_hint_ = -1;
   LumenSample tip_sample_;
   bool have_prev_tip_ = false;
   Vec3 prev_tip_ = Vec3::Zero();  // [m]
@@ -307,6 +310,7 @@ HapticSession::Impl::HapticLoop::HapticLoop(Impl& impl) noexcept
       run_(impl.opt.start_paused ? RunState::kPaused : RunState::kRunning),
       safety_(impl.initial_safety),  // (validated by the constructor)
       vin_(cur_->state.input) {
+  metrics_.task = cur_->task.metrics();
   s_.metrics_box.store(metrics_);
 }
 
@@ -404,12 +408,15 @@ void HapticSession::Impl::HapticLoop::adopt_scene() noexcept {
   j_ = 0;
   vin_ = cur_->state.input;
   tip_hint_ = -1;
+  wall_hint_ = -1;
   have_prev_tip_ = false;
   prev_contacts_ = 0;
   prev_excessive_ = false;
   sum_abs_force_ = 0.0;
   n_metric_steps_ = 0;
   metrics_ = SessionMetrics{};
+  metrics_.task = cur_->task.metrics();
+  s_.metrics_box.store(metrics_);
 }
 
 // one engine step per accepted motion sample, answered at once
@@ -509,6 +516,8 @@ void HapticSession::Impl::HapticLoop::do_tick(std::int64_t now, const DeviceInpu
     st = step_scene(*input);
     update_metrics();
   }
+  query_tip();
+  if (input && run_ == RunState::kRunning && st.stepped) update_task();
   const Command cmd = calc_command();
   send_command(now, sequence, cmd);
   publish_snapshot(st.speed, cmd);
@@ -547,6 +556,49 @@ void HapticSession::Impl::HapticLoop::update_metrics() noexcept {
   const bool exc = (r.events & kEventExcessiveDeformation) != 0;
   if (exc && !prev_excessive_) ++metrics_.excessive_deformation_events;
   prev_excessive_ = exc;
+}
+
+// where the tip is on the centerline (for the snapshot and the task)
+void HapticSession::Impl::HapticLoop::query_tip() noexcept {
+  const Vec3& p = cur_->state.report.p_tip;
+  if (!cur_->model.spec.lumen || !all_finite(p)) return;
+  cur_->model.spec.lumen->query_batch(std::span<const Vec3>(&p, 1),
+                                      std::span<LumenSample>(&tip_sample_, 1),
+                                      std::span<std::int32_t>(&tip_hint_, 1));
+}
+
+// the task and the procedure metrics (task.hpp) from the step just taken
+void HapticSession::Impl::HapticLoop::update_task() noexcept {
+  const StepReport& r = cur_->state.report;
+  TaskSample ts;
+  ts.dt = dt_;
+  ts.insertion = cur_->state.input.insertion;
+  ts.rotation = cur_->state.input.rotation;
+  ts.tip = r.p_tip;
+  ts.tip_branch = r.tip_branch < 0 ? -1 : tip_sample_.branch_index;
+  ts.tip_arc_length = tip_sample_.arc_length;
+  std::size_t at = 0;
+  const std::size_t n = std::min(cur_->state.contact.size(), cur_->state.x.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const double f = cur_->state.contact[i].normal_force;
+    if (f > ts.max_wall_force) {
+      ts.max_wall_force = f;
+      at = i;
+    }
+  }
+  if (n > 0) ts.max_wall_force_at = cur_->state.x[at];
+  // where on the vessel, only while above the limit (one more query then)
+  if (ts.max_wall_force > cur_->task.metrics().wall_force_limit && cur_->model.spec.lumen &&
+      all_finite(ts.max_wall_force_at)) {
+    LumenSample ls;
+    cur_->model.spec.lumen->query_batch(std::span<const Vec3>(&ts.max_wall_force_at, 1),
+                                        std::span<LumenSample>(&ls, 1),
+                                        std::span<std::int32_t>(&wall_hint_, 1));
+    ts.max_wall_force_branch = ls.branch_index;
+    ts.max_wall_force_arc_length = ls.arc_length;
+  }
+  cur_->task.update(ts);
+  metrics_.task = cur_->task.metrics();
   s_.metrics_box.store(metrics_);
 }
 
@@ -611,13 +663,8 @@ void HapticSession::Impl::HapticLoop::publish_snapshot(double speed, const Comma
   snap_.t = cur_->state.t;
   snap_.report = r;
   snap_.insertion_speed = speed;
-  if (cur_->model.spec.lumen && all_finite(r.p_tip)) {
-    cur_->model.spec.lumen->query_batch(std::span<const Vec3>(&r.p_tip, 1),
-                                        std::span<LumenSample>(&tip_sample_, 1),
-                                        std::span<std::int32_t>(&tip_hint_, 1));
-    snap_.tip_branch_index = tip_sample_.branch_index;
-    snap_.tip_arc_length = tip_sample_.arc_length;
-  }
+  snap_.tip_branch_index = tip_sample_.branch_index;
+  snap_.tip_arc_length = tip_sample_.arc_length;
   snap_.weights = cur_->model.spec.fusion.w;
   snap_.force_command = safety_.channel(0).force();
   snap_.torque_command = safety_.channel(0).torque();

@@ -113,14 +113,120 @@ json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr
 // coordinates rounded to 1 um keep the scene message short (shortest round-trip printing)
 double round_um(double v) { return std::isfinite(v) ? std::round(v * 1e6) / 1e6 : 0.0; }
 
+// the flat fields of the metrics, in the CSV's column order (docs/training-view.md)
+const char* const kMetricColumns[] = {"procedure_time_s",
+                                      "tip_path_length_m",
+                                      "max_proximal_force_N",
+                                      "mean_proximal_force_N",
+                                      "time_above_threshold_s",
+                                      "wall_contacts",
+                                      "excessive_deformation_events",
+                                      "task_state",
+                                      "time_to_target_s",
+                                      "task_completed_s",
+                                      "wall_force_limit_N",
+                                      "wall_force_exceedances",
+                                      "wall_force_exceedance_time_s",
+                                      "peak_wall_force_N",
+                                      "buckling_events",
+                                      "prolapse_events",
+                                      "hand_path_length_m",
+                                      "total_rotation_rad",
+                                      "fluoroscopy_time_s",
+                                      "fluoroscopy_pulses",
+                                      "cine_frames",
+                                      "dose_area_product_proxy",
+                                      "contrast_volume_ml",
+                                      "milestones"};
+
+json xyz(const std::array<double, 3>& p) {
+  return json::array({finite_or_null(p[0]), finite_or_null(p[1]), finite_or_null(p[2])});
+}
+
 json metrics_object(const SessionMetrics& m) {
+  const TaskMetrics& t = m.task;
+  json milestones = json::array();
+  for (int i = 0; i < std::clamp(t.n_milestones, 0, kMaxMilestones); ++i) {
+    const Milestone& ms = t.milestones[static_cast<std::size_t>(i)];
+    milestones.push_back(json{{"branch", std::string(ms.name.data())},
+                              {"branch_index", ms.branch_index},
+                              {"time_s", finite_or_null(ms.time)}});
+  }
+  json spots = json::array();
+  for (int i = 0; i < std::clamp(t.n_spots, 0, kMaxExceedanceSpots); ++i) {
+    const ExceedanceSpot& sp = t.spots[static_cast<std::size_t>(i)];
+    spots.push_back(json{{"start_s", finite_or_null(sp.start_time)},
+                         {"duration_s", finite_or_null(sp.duration)},
+                         {"peak_N", finite_or_null(sp.peak_force)},
+                         {"position_m", xyz(sp.position)},
+                         {"branch_index", sp.branch_index},
+                         {"arc_length_m", finite_or_null(sp.arc_length)}});
+  }
+  json events = json::array();
+  for (int i = 0; i < std::clamp(t.n_tip_events, 0, kMaxTipEvents); ++i) {
+    const TipEvent& e = t.tip_events[static_cast<std::size_t>(i)];
+    events.push_back(json{{"kind", e.kind == TipEventKind::kBuckling ? "buckling" : "prolapse"},
+                          {"time_s", finite_or_null(e.time)},
+                          {"position_m", xyz(e.position)},
+                          {"branch_index", e.branch_index},
+                          {"arc_length_m", finite_or_null(e.arc_length)},
+                          {"hand_advance_m", finite_or_null(e.hand_advance)},
+                          {"tip_advance_m", finite_or_null(e.tip_advance)}});
+  }
   return json{{"procedure_time_s", finite_or_null(m.procedure_time)},
               {"tip_path_length_m", finite_or_null(m.tip_path_length)},
               {"max_proximal_force_N", finite_or_null(m.max_proximal_force)},
               {"mean_proximal_force_N", finite_or_null(m.mean_proximal_force)},
               {"time_above_threshold_s", finite_or_null(m.time_above_threshold)},
               {"wall_contacts", m.wall_contacts},
-              {"excessive_deformation_events", m.excessive_deformation_events}};
+              {"excessive_deformation_events", m.excessive_deformation_events},
+              {"task_state", task_state_name(t.state)},
+              {"time_to_target_s", finite_or_null(t.time_to_target)},
+              {"task_completed_s", finite_or_null(t.completed_at)},
+              {"time_in_target_s", finite_or_null(t.time_in_target)},
+              {"tip_depth_m", finite_or_null(t.tip_depth)},
+              {"distance_to_target_m", finite_or_null(t.distance_to_target)},
+              {"wall_force_limit_N", finite_or_null(t.wall_force_limit)},
+              {"wall_force_exceedances", t.exceedances},
+              {"wall_force_exceedance_time_s", finite_or_null(t.exceedance_time)},
+              {"peak_wall_force_N", finite_or_null(t.peak_wall_force)},
+              {"buckling_events", t.buckling_events},
+              {"prolapse_events", t.prolapse_events},
+              {"hand_path_length_m", finite_or_null(t.insertion_path_length)},
+              {"total_rotation_rad", finite_or_null(t.total_rotation)},
+              // filled by the page's fluoroscopy and contrast modules (null from the server)
+              {"fluoroscopy_time_s", nullptr},
+              {"fluoroscopy_pulses", nullptr},
+              {"cine_frames", nullptr},
+              {"dose_area_product_proxy", nullptr},
+              {"contrast_volume_ml", nullptr},
+              {"milestones", std::move(milestones)},
+              {"exceedance_spots", std::move(spots)},
+              {"tip_events", std::move(events)}};
+}
+
+// one CSV field (RFC 4180): numbers as JSON prints them, strings quoted, milestones as
+// "branch=time;..." (time empty while not reached), null empty
+std::string csv_field(const json& v) {
+  auto quote = [](const std::string& x) {
+    std::string q = "\"";
+    for (char c : x) {
+      if (c == '"') q += '"';
+      q += c;
+    }
+    return q + "\"";
+  };
+  if (v.is_null()) return "";
+  if (v.is_string()) return quote(v.get<std::string>());
+  if (v.is_array()) {
+    std::string list;
+    for (const json& e : v) {
+      list += (list.empty() ? "" : ";") + e.value("branch", std::string()) + "=";
+      if (e.contains("time_s") && e["time_s"].is_number()) list += e["time_s"].dump();
+    }
+    return quote(list);
+  }
+  return v.dump();
 }
 
 }  // namespace
@@ -242,6 +348,28 @@ std::string encode_hello(const std::vector<std::string>& scenarios, double strea
       .dump();
 }
 
+// the task as the page shows it: spec, and the path of branch indices from the access
+static json task_object(const SceneInfo& scene) {
+  if (!scene.task) return nullptr;
+  const TaskSpec& t = *scene.task;
+  json path = json::array();
+  const auto& bs = scene.centerline.branches;
+  for (int k = t.target_branch_index, n = 0;
+       k >= 0 && k < static_cast<int>(bs.size()) && n <= static_cast<int>(bs.size());
+       k = bs[static_cast<std::size_t>(k)].parent_index, ++n)
+    path.insert(path.begin(), k);
+  return json{{"name", t.name},
+              {"description", t.description},
+              {"target_branch", t.target_branch},
+              {"target_branch_index", t.target_branch_index},
+              {"target_depth", finite_or_null(t.target_depth)},
+              {"tolerance", finite_or_null(t.tolerance)},
+              {"time_allowed", finite_or_null(t.time_allowed)},
+              {"wall_force_limit", finite_or_null(t.wall_force_limit)},
+              {"hold_time", finite_or_null(t.hold_time)},
+              {"path", std::move(path)}};
+}
+
 std::string encode_scene(const SceneInfo& scene) {
   // centerline branches: flat xyz lists [m]
   json branches = json::array();
@@ -289,6 +417,7 @@ std::string encode_scene(const SceneInfo& scene) {
       {"instrument_radius", finite_or_null(scene.instrument_radius)},
       {"max_deformation", finite_or_null(scene.max_deformation)},
       {"branches", std::move(branches)},
+      {"task", task_object(scene)},
       {"surface", json{{"vertices", std::move(vertices)}, {"triangles", std::move(triangles)}}}}
       .dump(-1, ' ', false, json::error_handler_t::replace);
 }
@@ -305,21 +434,13 @@ std::string metrics_json(const SessionMetrics& m, const std::string& scenario) {
 }
 
 std::string metrics_csv(const SessionMetrics& m, const std::string& scenario) {
-  // quote the scenario name (CSV, RFC 4180): it is the only free-text field
-  std::string quoted = "\"";
-  for (char c : scenario) {
-    if (c == '"') quoted += '"';
-    quoted += c;
-  }
-  quoted += '"';
   const json o = metrics_object(m);
-  auto num = [&](const char* key) { return o[key].is_null() ? std::string() : o[key].dump(); };
-  return "scenario,procedure_time_s,tip_path_length_m,max_proximal_force_N,mean_proximal_force_N,"
-         "time_above_threshold_s,wall_contacts,excessive_deformation_events\n" +
-         quoted + "," + num("procedure_time_s") + "," + num("tip_path_length_m") + "," +
-         num("max_proximal_force_N") + "," + num("mean_proximal_force_N") + "," +
-         num("time_above_threshold_s") + "," + num("wall_contacts") + "," +
-         num("excessive_deformation_events") + "\n";
+  std::string head = "scenario", row = csv_field(json(scenario));
+  for (const char* k : kMetricColumns) {
+    head += std::string(",") + k;
+    row += "," + csv_field(o[k]);
+  }
+  return head + "\n" + row + "\n";
 }
 
 std::string encode_error(std::string_view message, std::uint64_t count) {

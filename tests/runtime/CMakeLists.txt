@@ -13,3 +13,4 @@ af_test(runtime_feedback_test SOURCES feedback_test.cpp DEPS af_runtime af_io af
 # a version 2 device with several instrument channels driving a session
 af_test(runtime_device_channels_test SOURCES device_channels_test.cpp DEPS af_runtime af_device
         af_io af_sim TIMEOUT 120)
+af_test(runtime_task_test SOURCES task_test.cpp DEPS af_runtime TIMEOUT 60)

@@ -258,11 +258,43 @@ TEST(MetricsMessage, JsonAndCsvCarryTheSameValues) {
   EXPECT_EQ(j["time_above_threshold_s"], 1.25);
   EXPECT_EQ(j["wall_contacts"], 14);
   EXPECT_EQ(j["excessive_deformation_events"], 2);
+  // the task's fields (task.hpp): a completed task, one milestone not reached, one spot
+  m.task.state = TaskState::kSucceeded;
+  m.task.time_to_target = 12.5;
+  m.task.completed_at = 13.5;
+  m.task.wall_force_limit = 0.5;
+  m.task.exceedances = 3;
+  m.task.exceedance_time = 0.25;
+  m.task.peak_wall_force = 0.875;
+  m.task.buckling_events = 1;
+  m.task.insertion_path_length = 0.625;
+  m.task.total_rotation = 1.5;
+  m.task.n_milestones = 2;
+  m.task.milestones[0] = {0, 0.001, {'a', '\0'}};
+  m.task.milestones[1] = {1, kTaskNaN, {'b', '\0'}};
+  m.task.n_spots = 1;
+  m.task.spots[0] = {1.0, 0.25, 0.875, {0.01, 0.02, 0.03}, 1, 0.015};
   EXPECT_EQ(metrics_csv(m, "say \"hi\""),
             "scenario,procedure_time_s,tip_path_length_m,max_proximal_force_N,"
             "mean_proximal_force_N,time_above_threshold_s,wall_contacts,"
-            "excessive_deformation_events\n"
-            "\"say \"\"hi\"\"\",61.5,0.412,0.73,0.21,1.25,14,2\n");
+            "excessive_deformation_events,task_state,time_to_target_s,task_completed_s,"
+            "wall_force_limit_N,wall_force_exceedances,wall_force_exceedance_time_s,"
+            "peak_wall_force_N,buckling_events,prolapse_events,hand_path_length_m,"
+            "total_rotation_rad,fluoroscopy_time_s,fluoroscopy_pulses,cine_frames,"
+            "dose_area_product_proxy,contrast_volume_ml,milestones\n"
+            "\"say \"\"hi\"\"\",61.5,0.412,0.73,0.21,1.25,14,2,\"succeeded\",12.5,13.5,0.5,3,0.25,"
+            "0.875,1,0,0.625,1.5,,,,,,\"a=0.001;b=\"\n");
+  const json jt = json::parse(metrics_json(m, "x"));
+  EXPECT_EQ(jt["task_state"], "succeeded");
+  EXPECT_EQ(jt["milestones"][0]["branch"], "a");
+  EXPECT_EQ(jt["milestones"][0]["time_s"], 0.001);
+  EXPECT_TRUE(jt["milestones"][1]["time_s"].is_null());
+  ASSERT_EQ(jt["exceedance_spots"].size(), 1u);
+  EXPECT_EQ(jt["exceedance_spots"][0]["position_m"], json::array({0.01, 0.02, 0.03}));
+  EXPECT_EQ(jt["exceedance_spots"][0]["peak_N"], 0.875);
+  EXPECT_EQ(jt["exceedance_spots"][0]["branch_index"], 1);
+  EXPECT_TRUE(jt["contrast_volume_ml"].is_null());  // the page fills it
+  EXPECT_TRUE(jt["tip_events"].empty());
   const json msg = json::parse(encode_metrics(m, RunState::kStopped));
   EXPECT_EQ(msg["type"], "metrics");
   EXPECT_EQ(msg["run"], "stopped");
@@ -298,6 +330,25 @@ TEST(SceneMessage, CarriesBranchesAndOnlyValidTriangles) {
   EXPECT_EQ(j["branches"][0]["flow_direction"], -1);
   EXPECT_EQ(j["surface"]["triangles"].size(), 3u);
   EXPECT_EQ(j["instrument_radius"], 0.45e-3);
+  EXPECT_TRUE(j["task"].is_null());
+  // with a task: its spec and the path of branch indices from the root
+  Branch c = b;
+  c.name = "side";
+  c.parent_index = 0;
+  c.parent_arc_length = 0.1;
+  s.centerline.branches.push_back(c);
+  TaskSpec t;
+  t.name = "Reach side";
+  t.target_branch = "side";
+  t.target_branch_index = 1;
+  t.target_depth = 0.02;
+  s.task = t;
+  const json jt = json::parse(encode_scene(s));
+  EXPECT_EQ(jt["task"]["name"], "Reach side");
+  EXPECT_EQ(jt["task"]["target_branch_index"], 1);
+  EXPECT_EQ(jt["task"]["target_depth"], 0.02);
+  EXPECT_EQ(jt["task"]["hold_time"], 1.0);
+  EXPECT_EQ(jt["task"]["path"], json::array({0, 1}));
 }
 
 TEST(HelloMessage, ListsScenariosAndTheStateFields) {

@@ -7,10 +7,12 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "angioforce/device/link_state.hpp"
+#include "angioforce/runtime/task.hpp"
 #include "angioforce/sim/model.hpp"
 
 namespace af {
@@ -71,6 +73,7 @@ struct SceneInfo {
                                         ///  then draw tubes from the centerline)
   std::vector<std::uint32_t> surface_triangles;
   double max_deformation = 3.0e-3;  ///< [m] the collision model's cap (for warnings)
+  std::optional<TaskSpec> task;     ///< the scenario's training task, if any
 };
 
 /// Metrics of a session (issue 6 §7), accumulated every tick.
@@ -82,6 +85,8 @@ struct SessionMetrics {
   double time_above_threshold = 0.0;               ///< [s]
   std::uint64_t wall_contacts = 0;                 ///< contact onsets (0 -> >0 contacts)
   std::uint64_t excessive_deformation_events = 0;  ///< onsets of dX > max_deformation
+  /// task state, milestones, wall-force exceedances, tip events, the hand's path (task.hpp)
+  TaskMetrics task;
 };
 
 /// A command from a view. Keys are held-state: the virtual device moves while held.
