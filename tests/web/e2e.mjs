@@ -6,6 +6,9 @@
 // image (last-image hold) after it is released; an injection at the catheter tip opacifies the
 // downstream branch within the plug-flow transit time computed here from the scene's flow and
 // geometry, and enables the DSA roadmap; a cine run; the dose and contrast readouts count them.
+// A task set on the command line is completed by that push and shown, the metrics
+// count the push and a turn of the handle, the force plot receives points, and Stop shows the
+// session report with the task and the downloads hold the new fields.
 //
 //   node e2e.mjs --angioforce <bin> [--demo <web_demo>] --web-dir <dist> --out <folder>
 //
@@ -60,7 +63,11 @@ let cmd;
 const hasRun = args.angioforce && spawnSync(args.angioforce, ['run', '--help'], { stdio: 'ignore' }).status === 0;
 if (hasRun) {
   // 20 mm/s while a key is held: 1 s of the up arrow should advance about 20 mm
-  cmd = [args.angioforce, 'run', '--device', 'virtual', '--scenario', 'aortic-arch', '--key-speed', '0.02', '--listen', listen, '--web-dir', args['web-dir']];
+  // a task the 1 s push completes: the tip 15 +- 12 mm into the first branch, held for 1 s; a
+  // wall-force limit of 1 mN so that any wall contact counts as an exceedance
+  cmd = [args.angioforce, 'run', '--device', 'virtual', '--scenario', 'aortic-arch', '--key-speed', '0.02', '--listen', listen, '--web-dir', args['web-dir'],
+    '--set', 'task.target.branch=right-external-iliac', '--set', 'task.target.depth_m=0.015', '--set', 'task.target.tolerance_m=0.012',
+    '--set', 'task.wall_force_limit_n=0.001', '--set', 'task.time_allowed_s=300', '--set', 'task.name=E2E iliac'];
 } else if (args.demo) {
   cmd = [args.demo, '--listen', listen, '--web-dir', args['web-dir']];
 } else {
@@ -306,6 +313,35 @@ try {
   check(Math.abs(shownAfter - after.insertion * 1000) < 1.0, `page shows the engine's insertion (${shownAfter} mm vs ${(after.insertion * 1000).toFixed(2)} mm)`);
   await page.screenshot({ path: path.join(out, 'page-after-push.png') });
 
+  // the task: shown on the page, completed by holding the tip in the target for 1 s
+  let task = null;
+  if (hasRun) {
+    task = await page.evaluate(() => window.__af.task);
+    check(task && task.target_branch === 'right-external-iliac' && !(await page.locator('#card-task').isHidden()), `task card shown for ${task?.name}`);
+    await page.waitForFunction(() => window.__af.metrics?.task_state === 'succeeded', null, { timeout: 20000 }).catch(() => {});
+    const m = await page.evaluate(() => window.__af.metrics);
+    const pill = await page.locator('#task-state').textContent();
+    check(m.task_state === 'succeeded' && pill === 'COMPLETED', `task completed (state ${m.task_state}, page shows ${pill})`);
+    check(Math.abs(m.task_completed_s - m.time_to_target_s - 1.0) < 0.002, `completed ${m.task_completed_s?.toFixed(3)} s = time to target ${m.time_to_target_s?.toFixed(3)} s + the 1 s hold`);
+    const ms = m.milestones ?? [];
+    check(ms.length === 1 && ms[0].branch === 'right-external-iliac' && ms[0].time_s > 0 && ms[0].time_s <= m.time_to_target_s, `milestone ${ms[0]?.branch} reached at ${ms[0]?.time_s?.toFixed(3)} s, before the target`);
+    await page.screenshot({ path: path.join(out, 'page-task.png') });
+
+    // the metrics count what happened: turn the handle for 0.5 s, compare with the engine
+    await page.keyboard.down('ArrowRight');
+    await sleep(500);
+    await page.keyboard.up('ArrowRight');
+    await sleep(800);
+    const eng = await engineState();
+    const m2 = await page.evaluate(() => window.__af.metrics);
+    check(Math.abs(m2.hand_path_length_m - eng.insertion) < 5e-4, `hand path ${(m2.hand_path_length_m * 1000).toFixed(2)} mm = the pushed insertion ${(eng.insertion * 1000).toFixed(2)} mm`);
+    check(Math.abs(eng.rotation) > 0.2 && Math.abs(m2.total_rotation_rad - Math.abs(eng.rotation)) < 0.01, `total rotation ${m2.total_rotation_rad.toFixed(3)} rad = |the handle's rotation| ${Math.abs(eng.rotation).toFixed(3)} rad`);
+    const spots = m2.exceedance_spots ?? [];
+    check((m2.peak_wall_force_N > m2.wall_force_limit_N) === (m2.wall_force_exceedances > 0) && spots.length === Math.min(64, m2.wall_force_exceedances) && spots.every((sp) => sp.peak_N > m2.wall_force_limit_N && sp.duration_s > 0),
+      `wall force: peak ${m2.peak_wall_force_N.toFixed(4)} N, ${m2.wall_force_exceedances} exceedances above ${m2.wall_force_limit_N} N, ${spots.length} spots`);
+    check(await page.evaluate(() => window.__af.spotsShown) === spots.length, `3D view marks ${spots.length} exceedance spots`);
+  }
+
   // force plot points
   const p0 = Number(await page.locator('#plot-resultant').getAttribute('data-points'));
   await sleep(500);
@@ -378,13 +414,21 @@ try {
   await page.locator('#btn-stop').click();
   await page.locator('#report').waitFor({ state: 'visible', timeout: 20000 });
   const rows = await page.locator('#report-table tr').allTextContents();
-  check(rows.length === 7 && rows[0].startsWith('Procedure time'), `report shows ${rows.length} metrics: ${rows.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
+  const wantRows = hasRun ? 17 : 7;  // the task's rows: task, time to target, 1 milestone
+  check(rows.length >= wantRows && rows[0].startsWith('Procedure time') && (!hasRun || rows.some((r) => r.startsWith('Task') && r.includes('completed'))), `report shows ${rows.length} metrics: ${rows.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
   const imaging = await page.locator('#report-imaging tr').allTextContents();
   check(imaging.length === 9 && imaging[0].startsWith('Fluoroscopy time'), `report shows ${imaging.length} imaging rows: ${imaging.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
   await page.screenshot({ path: path.join(out, 'page-report.png') });
   const [download] = await Promise.all([page.waitForEvent('download'), page.locator('#dl-json').click()]);
   const metrics = JSON.parse(fs.readFileSync(await download.path(), 'utf8'));
   check(metrics.procedure_time_s > 0 && metrics.tip_path_length_m > 0.005, `downloaded metrics JSON: procedure ${metrics.procedure_time_s} s, path ${metrics.tip_path_length_m} m`);
+  if (hasRun) {
+    check(metrics.task_state === 'succeeded' && Array.isArray(metrics.milestones) && 'contrast_volume_ml' in metrics && Array.isArray(metrics.exceedance_spots), `downloaded JSON has the task (${metrics.task_state}), milestones, exceedance spots and the fluoroscopy/contrast fields`);
+    const [csvDl] = await Promise.all([page.waitForEvent('download'), page.locator('#dl-csv').click()]);
+    const [head, row] = fs.readFileSync(await csvDl.path(), 'utf8').trim().split('\n');
+    const cols = head.split(',');
+    check(cols.length === 25 && cols.includes('wall_force_exceedances') && row.includes('"succeeded"'), `downloaded CSV: ${cols.length} columns, task succeeded`);
+  }
 
   check(external.length === 0, `nothing loaded from outside the server${external.length ? `: ${external.join(', ')}` : ''}`);
   check(consoleErrors.length === 0, `no console errors${consoleErrors.length ? `: ${consoleErrors.join(' | ')}` : ''}`);

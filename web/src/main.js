@@ -8,6 +8,7 @@ import { craLabel, laoLabel } from './patient.js';
 import { Plots } from './plots.js';
 import { DEFAULT_SCALARS, decodeState, metricsCsv, metricsJson, msg } from './protocol.js';
 import { Scene3D } from './scene3d.js';
+import { TaskPanel, targetMarker, taskReportRows, withPageMetrics } from './task.js';
 
 const $ = (id) => document.getElementById(id);
 const DEG = 180 / Math.PI;
@@ -45,6 +46,9 @@ window.__af = {
   get timing() { return { ...timing }; },
   get xray() { return fluoro.hooks(); },
   get fluoroView() { return fluoro; },
+  get metrics() { return app.metrics; },
+  get task() { return app.scene?.task ?? null; },
+  get spotsShown() { return view3d.spots.count; },
 };
 
 // worst duration of each part of the page [ms] (read by the browser test)
@@ -59,6 +63,7 @@ const view3d = new Scene3D($('canvas3d'));
 const fluoro = new Fluoro($('fluoro-canvas'), $('fluoro-host'));
 const fluoroControls = setupFluoroControls(fluoro); // pedals, contrast, collimation, dose
 const plots = new Plots($('plot-components'), $('plot-resultant'));
+const taskPanel = new TaskPanel($('card-force'));
 buildWeights();
 
 // ---- connection --------------------------------------------------------------------------
@@ -118,13 +123,17 @@ function onText(text) {
       app.scene = m;
       timed('scene3d', () => view3d.setScene(m));
       timed('fluoroScene', () => fluoro.setScene(m));
+      taskPanel.setScene(m);
+      view3d.setMarkers(targetMarker(m.task, m.branches), [], 1);
       plots.components.clear();
       plots.resultant.clear();
       fillScenarios();
       break;
     case 'metrics':
-      app.metrics = m.metrics;
-      showLiveMetrics(m.metrics);
+      app.metrics = withPageMetrics(m.metrics);
+      showLiveMetrics(app.metrics);
+      taskPanel.update(app.metrics);
+      view3d.setMarkers(targetMarker(app.scene?.task, app.scene?.branches), app.metrics.exceedance_spots, app.metrics.wall_force_limit_N);
       if (m.run === 'stopped') {
         // the session is over (also sent when the server shuts down)
         app.run = 'stopped';
@@ -292,6 +301,7 @@ function reportRows(m) {
     [`Time above ${thr.toFixed(2)} N`, `${fmt(m.time_above_threshold_s, 1)} s${pct}`, 'force over the safe limit'],
     ['Wall contacts', String(m.wall_contacts), 'times the instrument touched the wall'],
     ['Excessive-deformation events', String(m.excessive_deformation_events), 'wall pushed beyond its limit'],
+    ...taskReportRows(app.scene?.task, m, app.scene?.branches),
   ];
 }
 

@@ -67,21 +67,36 @@ export const msg = {
   keys: (k) => JSON.stringify({ type: 'keys', push: k.push, pull: k.pull, ccw: k.ccw, cw: k.cw }),
 };
 
-/** Metrics as the downloadable JSON and CSV (same fields as GET /api/metrics[.csv]). */
+/** Metrics as the downloadable JSON and CSV (same fields and CSV columns as GET
+ *  /api/metrics[.csv]; the page's own fields filled in). The JSON also holds the lists
+ *  (milestones, exceedance_spots, tip_events); the CSV gives milestones as "branch=time;...". */
 export const METRIC_FIELDS = [
   'procedure_time_s', 'tip_path_length_m', 'max_proximal_force_N', 'mean_proximal_force_N',
-  'time_above_threshold_s', 'wall_contacts', 'excessive_deformation_events',
+  'time_above_threshold_s', 'wall_contacts', 'excessive_deformation_events', 'task_state',
+  'time_to_target_s', 'task_completed_s', 'wall_force_limit_N', 'wall_force_exceedances',
+  'wall_force_exceedance_time_s', 'peak_wall_force_N', 'buckling_events', 'prolapse_events',
+  'hand_path_length_m', 'total_rotation_rad', 'fluoroscopy_time_s', 'fluoroscopy_pulses',
+  'cine_frames', 'dose_area_product_proxy', 'contrast_volume_ml', 'milestones',
 ];
+const METRIC_LISTS = ['exceedance_spots', 'tip_events'];
 
 export function metricsJson(m, scenario) {
   const o = {};
-  for (const k of METRIC_FIELDS) o[k] = m[k] ?? null;
+  for (const k of [...METRIC_FIELDS, ...METRIC_LISTS]) o[k] = m[k] ?? null;
   o.scenario = scenario;
   return JSON.stringify(o, null, 2) + '\n';
 }
 
+const quote = (x) => `"${String(x).replaceAll('"', '""')}"`;
+
+function csvField(v) {
+  if (v === null || v === undefined) return '';
+  if (typeof v === 'string') return quote(v);
+  if (Array.isArray(v)) return quote(v.map((e) => `${e.branch ?? ''}=${Number.isFinite(e.time_s) ? e.time_s : ''}`).join(';'));
+  return String(v);
+}
+
 export function metricsCsv(m, scenario) {
-  const q = `"${String(scenario).replaceAll('"', '""')}"`;
-  const row = METRIC_FIELDS.map((k) => (m[k] === null || m[k] === undefined ? '' : String(m[k])));
-  return `scenario,${METRIC_FIELDS.join(',')}\n${q},${row.join(',')}\n`;
+  const row = METRIC_FIELDS.map((k) => csvField(m[k]));
+  return `scenario,${METRIC_FIELDS.join(',')}\n${quote(scenario)},${row.join(',')}\n`;
 }

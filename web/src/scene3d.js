@@ -10,6 +10,7 @@ import { ANTERIOR, LEFT, SUPERIOR } from './patient.js';
 
 const MAX_NODES = 1024;
 const MAX_CONTACTS = 256;
+const MAX_SPOTS = 64;
 
 export class Scene3D {
   constructor(host) {
@@ -71,6 +72,24 @@ export class Scene3D {
     this.label.className = 'contact-label';
     this.label.hidden = true;
     host.appendChild(this.label);
+
+    // the task's target and the map of wall-force exceedance spots (setMarkers)
+    this.target = new THREE.Mesh(
+      new THREE.TorusGeometry(1, 0.12, 10, 40),
+      new THREE.MeshBasicMaterial({ color: 0x5cf2a0, transparent: true, opacity: 0.85, depthTest: false }),
+    );
+    this.target.visible = false;
+    this.target.renderOrder = 3;
+    this.scene.add(this.target);
+    this.spots = new THREE.InstancedMesh(
+      new THREE.SphereGeometry(1, 14, 10),
+      new THREE.MeshBasicMaterial({ color: 0xff2d6f, transparent: true, opacity: 0.8, depthTest: false }),
+      MAX_SPOTS,
+    );
+    this.spots.count = 0;
+    this.spots.frustumCulled = false;
+    this.spots.renderOrder = 3;
+    this.scene.add(this.spots);
 
     this.radius = 0.45; // [mm] drawn instrument radius (never thinner than visible)
     this.follow = false;
@@ -165,6 +184,30 @@ export class Scene3D {
     const diag = this.box.getSize(new THREE.Vector3()).length();
     this.radius = Math.max(0.45, diag / 300, (scene.instrument_radius || 0) * MM);
     this.fit();
+  }
+
+  /** The task's target ({position [m], radius [m], tangent}) as a ring, or none; the wall-force
+   *  exceedance spots ([{position_m, peak_N}]) as red marks sized by peak / limit [N]. */
+  setMarkers(target, spots, limit) {
+    this.target.visible = !!target;
+    if (target) {
+      const [x, y, z] = target.position;
+      this.target.position.set(x * MM, y * MM, z * MM);
+      this.target.scale.setScalar(Math.max(this.radius * 3, (target.radius || 0) * MM * 1.3));
+      const t = target.tangent ?? [0, 0, 1];
+      this.target.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), new THREE.Vector3(...t).normalize());
+    }
+    const { m } = this.tmp;
+    let n = 0;
+    for (const sp of spots ?? []) {
+      const p = sp.position_m;
+      if (n >= MAX_SPOTS || !p || !p.every(Number.isFinite)) continue;
+      const r = this.radius * (1.6 + Math.min(2, (sp.peak_N ?? 0) / Math.max(limit || 1, 1e-9) - 1));
+      m.makeScale(r, r, r).setPosition(p[0] * MM, p[1] * MM, p[2] * MM);
+      this.spots.setMatrixAt(n++, m);
+    }
+    this.spots.count = n;
+    this.spots.instanceMatrix.needsUpdate = true;
   }
 
   /** Updates instrument and contacts from a decoded state frame; `maxForce` [N] is the top of
