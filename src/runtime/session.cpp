@@ -38,6 +38,8 @@ struct SceneRequest {
   std::array<char, 128> name{};
 };
 
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; }
+
 nlohmann::json metrics_to_json(const SessionMetrics& m) {
   return {{"procedure_time_s", m.procedure_time},
           {"tip_path_length_m", m.tip_path_length},
@@ -45,7 +47,19 @@ nlohmann::json metrics_to_json(const SessionMetrics& m) {
           {"mean_proximal_force_N", m.mean_proximal_force},
           {"time_above_threshold_s", m.time_above_threshold},
           {"wall_contacts", m.wall_contacts},
-          {"excessive_deformation_events", m.excessive_deformation_events}};
+          {"excessive_deformation_events", m.excessive_deformation_events},
+          // the task and the procedure metrics (docs/training-view.md; null: not reached)
+          {"task_state", task_state_name(m.task.state)},
+          {"time_to_target_s", finite_or_null(m.task.time_to_target)},
+          {"task_completed_s", finite_or_null(m.task.completed_at)},
+          {"wall_force_limit_N", m.task.wall_force_limit},
+          {"wall_force_exceedances", m.task.exceedances},
+          {"wall_force_exceedance_time_s", m.task.exceedance_time},
+          {"peak_wall_force_N", m.task.peak_wall_force},
+          {"buckling_events", m.task.buckling_events},
+          {"prolapse_events", m.task.prolapse_events},
+          {"hand_path_length_m", m.task.insertion_path_length},
+          {"total_rotation_rad", m.task.total_rotation}};
 }
 
 nlohmann::json telemetry_to_json(const LoopTelemetry& t) {
@@ -1104,13 +1118,31 @@ std::string format_telemetry(const LoopTelemetry& t) {
 }
 
 std::string format_metrics(const SessionMetrics& m) {
-  char b[512];
-  std::snprintf(b, sizeof b,
-                "procedure time %.3f s, tip path %.4f m, proximal force max %.4f N / mean %.4f N, "
-                "time above threshold %.3f s, wall contacts %llu, excessive deformations %llu",
-                m.procedure_time, m.tip_path_length, m.max_proximal_force, m.mean_proximal_force,
-                m.time_above_threshold, static_cast<unsigned long long>(m.wall_contacts),
-                static_cast<unsigned long long>(m.excessive_deformation_events));
+  char b[1024];
+  const TaskMetrics& t = m.task;
+  int n = std::snprintf(
+      b, sizeof b,
+      "procedure time %.3f s, tip path %.4f m, proximal force max %.4f N / mean %.4f N, "
+      "time above threshold %.3f s, wall contacts %llu, excessive deformations %llu; wall force "
+      "above %.3g N %llu times (%.3f s, peak %.4f N), buckling %llu, prolapse %llu, hand path "
+      "%.4f m, rotation %.3f rad",
+      m.procedure_time, m.tip_path_length, m.max_proximal_force, m.mean_proximal_force,
+      m.time_above_threshold, static_cast<unsigned long long>(m.wall_contacts),
+      static_cast<unsigned long long>(m.excessive_deformation_events), t.wall_force_limit,
+      static_cast<unsigned long long>(t.exceedances), t.exceedance_time, t.peak_wall_force,
+      static_cast<unsigned long long>(t.buckling_events),
+      static_cast<unsigned long long>(t.prolapse_events), t.insertion_path_length,
+      t.total_rotation);
+  // the task, when there is one: state, time to target, milestones
+  if (t.state != TaskState::kNone && n > 0 && n < static_cast<int>(sizeof b)) {
+    n += std::snprintf(b + n, sizeof b - static_cast<std::size_t>(n),
+                       "; task %s, time to target %.3f s, milestones", task_state_name(t.state),
+                       t.time_to_target);
+    for (int i = 0; i < t.n_milestones && n > 0 && n < static_cast<int>(sizeof b); ++i)
+      n += std::snprintf(b + n, sizeof b - static_cast<std::size_t>(n), " %s %.3f s",
+                         t.milestones[static_cast<std::size_t>(i)].name.data(),
+                         t.milestones[static_cast<std::size_t>(i)].time);
+  }
   return b;
 }
 

@@ -214,14 +214,16 @@ std::string csv_field(const json& v) {
       if (c == '"') q += '"';
       q += c;
     }
-    return q + "\"";
+    q += '"';
+    return q;
   };
   if (v.is_null()) return "";
   if (v.is_string()) return quote(v.get<std::string>());
   if (v.is_array()) {
     std::string list;
     for (const json& e : v) {
-      list += (list.empty() ? "" : ";") + e.value("branch", std::string()) + "=";
+      if (!list.empty()) list += ';';
+      list.append(e.value("branch", std::string())).append("=");
       if (e.contains("time_s") && e["time_s"].is_number()) list += e["time_s"].dump();
     }
     return quote(list);
@@ -435,12 +437,14 @@ std::string metrics_json(const SessionMetrics& m, const std::string& scenario) {
 
 std::string metrics_csv(const SessionMetrics& m, const std::string& scenario) {
   const json o = metrics_object(m);
+  // (appends only: GCC 12 reports a false -Wrestrict on "," + std::string)
   std::string head = "scenario", row = csv_field(json(scenario));
   for (const char* k : kMetricColumns) {
-    head += std::string(",") + k;
-    row += "," + csv_field(o[k]);
+    head.append(",").append(k);
+    row.append(",").append(csv_field(o[k]));
   }
-  return head + "\n" + row + "\n";
+  head.append("\n").append(row).append("\n");
+  return head;
 }
 
 std::string encode_error(std::string_view message, std::uint64_t count) {
