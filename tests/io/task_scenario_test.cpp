@@ -126,7 +126,7 @@ TEST(ScenarioTask, SchemaBoundsAgreeWithTheReader) {
   };
   check(task.at("properties"), "task.");
   check(task.at("properties").at("target").at("properties"), "task.target.");
-  EXPECT_EQ(checked, 8);
+  EXPECT_EQ(checked, 9);  // depth_m >= 0, and both bounds of the other four
 }
 
 // every shipped task loads and names a branch of its vessel

@@ -228,8 +228,13 @@ TEST(Task, DetectsProlapseWhenTheTipGoesBackWhileTheHandPushes) {
   EXPECT_EQ(tr.metrics().buckling_events, 0u);  // the tip kept 4 of 10 mm: not a buckling
   ASSERT_EQ(tr.metrics().n_tip_events, 1);
   EXPECT_EQ(tr.metrics().tip_events[0].kind, TipEventKind::kProlapse);
-  EXPECT_NEAR(tr.metrics().tip_events[0].tip_advance, -0.005, 1e-9);
-  EXPECT_NEAR(tr.metrics().tip_events[0].time, 1.05, 1e-9);
+  // seen at the first window sample after the flip (samples every 1 mm of hand = 0.05 s), the
+  // deepest sample at most 1 mm of hand (1 mm of tip) before the 20 mm peak: a drop of 4-5 mm
+  const TipEvent& e = tr.metrics().tip_events[0];
+  EXPECT_GE(e.tip_advance, -0.005 - 1e-12);
+  EXPECT_LE(e.tip_advance, -0.004 + 1e-12);
+  EXPECT_GE(e.time, 1.05 - 1e-9);
+  EXPECT_LE(e.time, 1.10 + 1e-9);
   // pulling back with the tip following is no event: the window restarts
   for (int i = 1; i <= 500; ++i) tr.update(at(0, 0.025 - 2e-5 * i, 0.031 - 2e-5 * i));
   EXPECT_EQ(tr.metrics().prolapse_events, 1u);
