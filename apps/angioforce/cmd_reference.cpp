@@ -34,6 +34,7 @@ struct ReferenceCliOptions {
   bool full_short_pieces = false;
   bool fixed_contacts = false;
   bool no_access_clamp = false;
+  bool snap_reentry = false;
   double sheath_clearance = -1.0;  // [m] < 0: the default
   int record_every = 1;
   double speed = 0.0;     // [m/s]
@@ -68,6 +69,7 @@ void run_reference_cmd(const ReferenceCliOptions& o) {
   opt.scale_short_pieces = !o.full_short_pieces;
   opt.contacts_by_rod_length = !o.fixed_contacts;
   opt.clamp_at_access = !o.no_access_clamp;
+  opt.ease_reentry = !o.snap_reentry;
   if (o.sheath_clearance >= 0.0) {
     if (!(o.sheath_clearance > 0.0))
       throw InputError("reference: --sheath-clearance must be > 0 m");
@@ -215,6 +217,9 @@ void register_reference(CLI::App& app) {
   cmd->add_flag("--no-access-clamp", o->no_access_clamp,
                 "leave the chain behind the access point to the sheath's contacts (default: its "
                 "joints are held straight there, as our engine clamps the rod)");
+  cmd->add_flag("--snap-reentry", o->snap_reentry,
+                "hold a joint that re-enters the sheath straight at once (default: at its angle "
+                "of entry, eased to 0 over one capsule length behind the access point)");
   cmd->add_option("--sheath-clearance", o->sheath_clearance,
                   "radial play of the chain in the straight sheath [m] (default 3e-4)");
   cmd->add_option("--set", o->overrides, "scenario override key.path=value (repeatable)");

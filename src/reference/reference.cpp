@@ -5,6 +5,7 @@
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -92,7 +93,12 @@ struct ReferenceSim::Impl {
   std::vector<int> body_segment;  // segment index of a body, -1 if not a capsule
   std::vector<char> touched;      // per segment, scratch
   bool by_rod_length = true;
-  std::vector<int> clamp_eq;    // first of the three clamp equalities of capsule i, or -1
+  std::vector<int> clamp_eq;  // first of the three clamp equalities of capsule i, or -1
+  bool ease_reentry = true;
+  std::vector<char> was_behind;  // per capsule: its joints lay behind the access point last step
+  // per capsule and clamp equality (bend_y, bend_z, twist): [rad] joint angle when it last
+  // re-entered the sheath, the clamp's target at the access point (0: never re-entered)
+  std::vector<std::array<double, 3>> entry_angle;
   std::vector<int> wire_geom;   // geom id of capsule i
   std::vector<int> cell_order;  // scratch: contact indices of one capsule and layer
   int slide_qpos = 0, roll_qpos = 0, tip_site = 0;
@@ -171,6 +177,10 @@ ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double m
       const std::string name = "clamp_bend_y" + std::to_string(i);
       s.clamp_eq[static_cast<std::size_t>(i)] = mj_name2id(mm, mjOBJ_EQUALITY, name.c_str());
     }
+  // the chain starts straight: a joint behind the access point has nothing to ease in
+  s.ease_reentry = opt.ease_reentry;
+  s.was_behind.assign(static_cast<std::size_t>(s.layout.n_segments), 1);
+  s.entry_angle.assign(static_cast<std::size_t>(s.layout.n_segments), {0.0, 0.0, 0.0});
   for (int i = 0; i < s.layout.n_segments; ++i) {
     const std::string name = "wire" + std::to_string(i);
     s.wire_geom.push_back(mj_name2id(mm, mjOBJ_GEOM, name.c_str()));
@@ -314,14 +324,30 @@ StepReport ReferenceSim::step(const DeviceInput& input) {
   s.model->eq_data[mjNEQDATA] = input.rotation;
 
   // the clamp: a capsule's joints (at its body's origin) are held while they lie behind the
-  // access point, so the chain there is straight and turns with the driver
+  // access point, so the chain there is straight and turns with the driver. A joint that
+  // re-enters is held at its angle of entry, eased to 0 over its first capsule length behind
+  // the access point (docs/reference-engine.md "The clamp at the access point")
   for (int i = 0; i < s.layout.n_segments; ++i) {
-    const int e = s.clamp_eq[static_cast<std::size_t>(i)];
+    const auto iu = static_cast<std::size_t>(i);
+    const int e = s.clamp_eq[iu];
     if (e < 0) continue;
-    const int b = s.wire_body[static_cast<std::size_t>(i)];
+    const int b = s.wire_body[iu];
     const Vec3 org(d->xpos[3 * b], d->xpos[3 * b + 1], d->xpos[3 * b + 2]);
-    const mjtByte behind = (org - s.layout.access).dot(s.layout.direction) < 0.0 ? 1 : 0;
-    for (int k = 0; k < 3; ++k) s.model->eq_active[e + k] = behind;
+    const double depth = -(org - s.layout.access).dot(s.layout.direction);  // [m] behind it
+    const mjtByte behind = depth > 0.0 ? 1 : 0;
+    std::array<double, 3>& q_entry = s.entry_angle[iu];
+    if (behind && !s.was_behind[iu])
+      for (int k = 0; k < 3; ++k) {
+        const int q = mm->jnt_qposadr[mm->eq_obj1id[e + k]];
+        q_entry[static_cast<std::size_t>(k)] = s.ease_reentry ? d->qpos[q] - mm->qpos0[q] : 0.0;
+      }
+    s.was_behind[iu] = behind;
+    const double keep = std::max(0.0, 1.0 - depth / s.layout.segment_length);
+    for (int k = 0; k < 3; ++k) {
+      s.model->eq_active[e + k] = behind;
+      s.model->eq_data[static_cast<std::ptrdiff_t>(e + k) * mjNEQDATA] =
+          keep * q_entry[static_cast<std::size_t>(k)];
+    }
   }
 
   // mass damping -alpha m v at every capsule's centre of mass, and the test tip load (applied

@@ -297,6 +297,71 @@ TEST(ReferenceAgreement, BendCollisionForceMatchesOurEngine) {
   EXPECT_GT(ref_stiff, 1.10 * o);
 }
 
+// Pulling back through the sheath is smooth. The catheter is pushed 6 cm into the bend (the
+// tip presses the outlet's wall, so the clamp carries a moment) and pulled back 8 mm, past two
+// capsule joints re-entering the sheath. While pulled at constant speed the hand's force and
+// the wall force change smoothly: no sample lies further than 5 mN (f_proximal's agreement
+// target between the engines, docs/reference-engine.md) from the median of the 50 ms around it.
+// Snapping a re-entering joint straight at once (the earlier clamp) shows spikes of ~10^2 mN
+// (measured), which shows the check can fail.
+TEST(ReferenceChain, PullingBackThroughTheSheathHasNoSpikes) {
+  const Model m = bend_model("paper-catheter");
+  const double q_top = 0.06;     // [m]
+  const double v_pull = 0.004;   // [m/s], the push-pull trajectory's
+  const double pull_time = 2.0;  // [s]
+  const int half_window = 25;    // samples either side of the median
+  const double bound = 5.0e-3;   // [N]
+  struct Spikes {
+    double proximal = 0.0, collision = 0.0;  // [N] largest |sample - running median|
+    int reentries = 0;
+  };
+  auto spikes = [&](bool ease) {
+    ReferenceOptions opt;
+    opt.n_segments = 20;
+    opt.ease_reentry = ease;
+    ReferenceSim sim(m, opt, q_top, 0.0);
+    const int n_push = 2000, n_hold = 300;
+    for (int i = 1; i <= n_push; ++i) sim.step(DeviceInput{q_top * i / n_push, 0.0});
+    for (int i = 0; i < n_hold; ++i) sim.step(DeviceInput{q_top, 0.0});
+    const auto n_pull = static_cast<int>(std::lround(pull_time / m.spec.dt));
+    std::vector<double> fp, fc;
+    for (int i = 1; i <= n_pull; ++i) {
+      const StepReport r = sim.step(DeviceInput{q_top - v_pull * i * m.spec.dt, 0.0});
+      fp.push_back(r.f_proximal);
+      fc.push_back(r.f_collision);
+      EXPECT_GT(r.contacts, 0) << "the catheter must keep pressing the bend, pull step " << i;
+    }
+    auto worst = [&](const std::vector<double>& f) {
+      double w = 0.0;
+      // skip the first 0.2 s: the turn from hold to pull
+      for (std::size_t i = 200; i + half_window < f.size(); ++i) {
+        std::vector<double> win(f.begin() + static_cast<std::ptrdiff_t>(i - half_window),
+                                f.begin() + static_cast<std::ptrdiff_t>(i + half_window + 1));
+        std::nth_element(win.begin(), win.begin() + half_window, win.end());
+        w = std::max(w, std::abs(f[i] - win[static_cast<std::size_t>(half_window)]));
+      }
+      return w;
+    };
+    Spikes out;
+    out.proximal = worst(fp);
+    out.collision = worst(fc);
+    out.reentries = static_cast<int>(v_pull * pull_time / sim.segment_length());
+    return out;
+  };
+  const Spikes eased = spikes(true);
+  const Spikes snapped = spikes(false);
+  std::printf(
+      "largest step from the 50 ms median while pulling back (%d joints re-enter): eased "
+      "f_proximal %.2f mN, f_collision %.2f mN; snapped %.2f mN, %.2f mN\n",
+      eased.reentries, 1e3 * eased.proximal, 1e3 * eased.collision, 1e3 * snapped.proximal,
+      1e3 * snapped.collision);
+  EXPECT_GE(eased.reentries, 2);
+  EXPECT_LE(eased.proximal, bound);
+  EXPECT_LE(eased.collision, bound);
+  EXPECT_GT(snapped.proximal, 2.0 * bound);
+  EXPECT_GT(snapped.collision, 2.0 * bound);
+}
+
 TEST(ReferenceTrace, HasTheDocumentedColumnsWithFlowEmpty) {
   const Model m = bend_model("paper-catheter");
   ReferenceOptions opt;

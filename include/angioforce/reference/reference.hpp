@@ -50,6 +50,12 @@ struct ReferenceOptions {
   /// the bend's size then bends ~1.6x too far; docs/reference-engine.md). Only with the wall
   /// (`with_wall`): a free chain is clamped by its driver alone
   bool clamp_at_access = true;
+  /// with the clamp: a joint that re-enters the sheath (the chain pulled back) is held at the
+  /// angle it had when it crossed the access point, and that target is brought linearly to 0
+  /// over its first capsule length behind it, as the sheath straightens a real rod gradually
+  /// (docs/reference-engine.md "The clamp at the access point"). false snaps it to 0 at once,
+  /// which the stiff equality does within ~2 ms: a spike of the proximal and wall forces
+  bool ease_reentry = true;
   double sheath_clearance = 0.3e-3;  ///< [m] radial play of the chain in the straight sheath
   /// [N/m per m of chain] the sheath's contact stiffness per capsule is this times l (at least
   /// 10 soft-wall K); our engine's sheath is rigid (it prescribes the rod behind the access
