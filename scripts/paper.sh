@@ -9,7 +9,10 @@
 # Environment: BIN (default build/bin/angioforce), OUT (default out/paper), SEGMENTS (capsules
 # of the MuJoCo chain, default 60: the converged setting, docs/reference-engine.md
 # "Convergence"), JOBS (reference runs at once, default 3), REF_ARGS (extra options for
-# `reference` only). Writes $OUT/ref-*.csv, $OUT/weights.json and $OUT/report/index.html.
+# `reference` only). Writes $OUT/ref-*.csv, $OUT/weights.json, $OUT/report/index.html, and our
+# engine's trace of each trajectory with its comparison to the reference: $OUT/ours-*.csv,
+# $OUT/compare-*.md (mean |difference| of f_collision, f_friction, f_proximal) and
+# $OUT/compare-*/compare-*.svg. Every number docs/calibration.md reports comes from these files.
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -53,4 +56,15 @@ for name in "${TESTS[@]}"; do test_list+="${test_list:+,}$OUT/ref-$name.csv"; do
 echo "== calibrate: train $OUT/ref-$TRAIN.csv, test $test_list"
 "$BIN" calibrate --scenario "$SCENARIO" --train "$OUT/ref-$TRAIN.csv" --test "$test_list" \
   --out "$OUT/weights.json" --report "$OUT/report" "$@"
-echo "== report: $OUT/report/index.html"
+
+# our engine against the reference, force by force, on each trajectory (reference-compare on the
+# reference's time base: the "mean |difference|" rows of docs/calibration.md)
+for name in "$TRAIN" "${TESTS[@]}"; do
+  echo "== compare: ours vs reference, $TRAJ/$name.csv"
+  "$BIN" simulate --scenario "$SCENARIO" --trajectory "$TRAJ/$name.csv" \
+    --out "$OUT/ours-$name.csv" "$@" >/dev/null
+  "$BIN" reference-compare --traces "$OUT/ours-$name.csv,$OUT/ref-$name.csv" \
+    --labels "ours,reference N=$SEGMENTS" --svg-dir "$OUT/compare-$name" >"$OUT/compare-$name.md"
+  cat "$OUT/compare-$name.md"
+done
+echo "== report: $OUT/report/index.html ($((SECONDS - start)) s wall in all)"
