@@ -10,22 +10,6 @@
 
 namespace af {
 
-const char* task_state_name(TaskState s) noexcept {
-  switch (s) {
-    case TaskState::kNone:
-      return "none";
-    case TaskState::kInProgress:
-      return "in-progress";
-    case TaskState::kInTarget:
-      return "in-target";
-    case TaskState::kSucceeded:
-      return "succeeded";
-    case TaskState::kTimedOut:
-      return "timed-out";
-  }
-  return "none";
-}
-
 namespace {
 void copy_name(std::array<char, kMaxNameBytes>& out, const std::string& name) {
   const std::size_t n = std::min(name.size(), out.size() - 1);

@@ -390,7 +390,8 @@ TEST(Scenario, MissingFileAndUnknownBuiltinAreClear) {
   EXPECT_EQ(error_of([] { load_scenario("/nonexistent/s.json"); }),
             "/nonexistent/s.json: cannot open: No such file or directory");
   EXPECT_EQ(error_of([] { load_scenario("bendd"); }),
-            "unknown scenario 'bendd' (built-in: aortic-arch, bend, stenosis, straight, "
+            "unknown scenario 'bendd' (built-in: aortic-arch, arch-descending-aorta, "
+            "arch-left-common-carotid, arch-left-subclavian, bend, stenosis, straight, "
             "straight-flow; a scenario file needs a '/' in its path or the .json suffix)");
 }
 

@@ -15,6 +15,7 @@ if(AF_NODE)
            COMMAND ${AF_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/contrast_test.mjs
                    ${CMAKE_CURRENT_SOURCE_DIR}/dose_test.mjs)
   set_tests_properties(web_page_js PROPERTIES TIMEOUT 120)
+endif()
 # the task panel's helpers and the page's metrics downloads, in node without a browser
 if(AF_NODE)
   add_test(NAME web_task_js COMMAND ${AF_NODE} --no-warnings ${CMAKE_CURRENT_SOURCE_DIR}/task_unit.mjs)

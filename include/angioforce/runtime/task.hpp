@@ -34,8 +34,23 @@ enum class TaskState : std::uint8_t {
   kSucceeded = 3,   ///< the tip stayed in the target for hold_time (final)
   kTimedOut = 4,    ///< time_allowed passed first (final)
 };
-/// "none", "in-progress", "in-target", "succeeded", "timed-out".
-const char* task_state_name(TaskState s) noexcept;
+/// "none", "in-progress", "in-target", "succeeded", "timed-out". Inline: the web layer names
+/// the state without linking the runtime.
+constexpr const char* task_state_name(TaskState s) noexcept {
+  switch (s) {
+    case TaskState::kNone:
+      return "none";
+    case TaskState::kInProgress:
+      return "in-progress";
+    case TaskState::kInTarget:
+      return "in-target";
+    case TaskState::kSucceeded:
+      return "succeeded";
+    case TaskState::kTimedOut:
+      return "timed-out";
+  }
+  return "none";
+}
 
 constexpr int kMaxMilestones = 24;
 constexpr int kMaxExceedanceSpots = 64;
