@@ -271,8 +271,13 @@ try {
   await sleep(1500);
   const live1 = await shotOf('#fluoro-canvas', 'fluoro.png');
   const sum1 = await canvasSum();
-  await sleep(400);
-  const sum2 = await canvasSum();
+  // a later pulse draws a new image (its noise differs); polled, as a screenshot can hold the
+  // page's frames back for a while
+  let sum2 = sum1;
+  for (let i = 0; i < 20 && sum2 === sum1; ++i) {
+    await sleep(200);
+    sum2 = await canvasSum();
+  }
   const xOn = await xray();
   const heldS = (await page.evaluate(() => performance.now()) - tDown) / 1000;
   check(xOn.beamOn && xOn.kind === 'fluoro', 'the beam is on while F is held');
