@@ -18,6 +18,6 @@ add_custom_command(
   VERBATIM)
 
 af_module(io
-  SOURCES scenario.cpp trajectory_csv.cpp set_trajectory_csv.cpp trace.cpp weights.cpp text_io.cpp ${af_builtin_cpp}
+  SOURCES scenario.cpp trajectory_csv.cpp trace.cpp weights.cpp text_io.cpp ${af_builtin_cpp}
   DEPS af_output af_sim af_vessel af_instrument af_forces af_fusion af_mesh nlohmann_json::nlohmann_json)
 target_include_directories(af_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

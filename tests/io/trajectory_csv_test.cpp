@@ -81,5 +81,32 @@ TEST(TrajectoryCsv, SpecialFilesAreRefused) {
             fifo + ": cannot read: is a FIFO, not a regular file");
 }
 
+TEST(SetTrajectoryCsv, ReadsOneTrajectoryPerInstrumentAndNamesBadLines) {
+  TempDir dir;
+  const std::string path = write_file(dir.file("set.csv"),
+                                      "t,insertion_0,rotation_0,insertion_1,rotation_1\n"
+                                      "0,0,0,0,0\n"
+                                      "1.5,0.01,0.2,0.03,-0.4\n");
+  const std::vector<Trajectory> set = load_set_trajectory_csv(path, 2);
+  ASSERT_EQ(set.size(), 2u);
+  ASSERT_EQ(set[1].t.size(), 2u);
+  EXPECT_EQ(set[0].t[1], 1.5);
+  EXPECT_EQ(set[1].t[1], 1.5);
+  EXPECT_EQ(set[0].insertion[1], 0.01);
+  EXPECT_EQ(set[0].rotation[1], 0.2);
+  EXPECT_EQ(set[1].insertion[1], 0.03);
+  EXPECT_EQ(set[1].rotation[1], -0.4);
+  // the single-instrument header is not a set's, and a set's values are range-checked per column
+  EXPECT_EQ(error_of([&] { load_set_trajectory_csv(path, 3); }),
+            path +
+                ":1: expected the header t,insertion_0,rotation_0,insertion_1,rotation_1,"
+                "insertion_2,rotation_2, got \"t,insertion_0,rotation_0,insertion_1,rotation_1\"");
+  const std::string far = write_file(dir.file("far.csv"),
+                                     "t,insertion_0,rotation_0,insertion_1,rotation_1\n"
+                                     "0,0,0,20,0\n");
+  EXPECT_EQ(error_of([&] { load_set_trajectory_csv(far, 2); }),
+            far + ":2: insertion_1 = 20 m must be in [-10, 10]");
+}
+
 }  // namespace
 }  // namespace af
