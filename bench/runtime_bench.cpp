@@ -2,7 +2,8 @@
 // sample written by the emulator -> force command read by it); the wake-up lateness of
 // clock_nanosleep(TIMER_ABSTIME) for sleeps of 50 us to 1 ms (what a wait policy's spin margin
 // must cover); and the loop's period error at 1 kHz and 4 kHz on `aortic-arch` for each wait
-// policy, pinned or not, with and without a snapshot reader thread.
+// policy, pinned or not, with and without a snapshot reader thread; and the gaps a thread that
+// does nothing but read the clock sees (what no wait policy can remove).
 // Each benchmark is one timed measurement; the numbers are the counters. A subset:
 //   bench_runtime --benchmark_filter=LoopJitter/rate:1000/reader:0
 #include <benchmark/benchmark.h>
@@ -129,6 +130,83 @@ void BM_WakeLatency(benchmark::State& state) {
   }
 }
 
+// A thread that only reads the clock (vDSO, no system call) in a tight loop, at SCHED_FIFO 80
+// when granted, pinned or not: every gap between two consecutive reads is time in which the
+// thread was runnable, at the highest priority in the guest, and did not run (an interrupt, the
+// guest kernel, or the hypervisor taking the virtual CPU away). No wait policy of the loop can
+// be better than these: a gap of g that covers a tick's deadline makes that tick at least g late.
+// The spin runs in bursts of 0.5 s with 50 ms sleeps between them, so that the kernel's RT
+// throttling (sched_rt_runtime_us, 950 ms of every 1 s) never stops it; the sleeps are not
+// counted. Counters: gaps above 20 us, 100 us and 1 ms, the largest, the share of 1 ms windows
+// that hold a gap above 100 us (an upper bound of what a 1 kHz p99.9 <= 100 us allows: 0.1 %),
+// and the total time lost.
+void BM_SpinGaps(benchmark::State& state) {
+  const bool pin = state.range(0) != 0;
+  const bool want_fifo = state.range(1) != 0;
+  constexpr std::int64_t kBurst = 500'000'000;  // [ns]
+  constexpr std::int64_t kPause = 50'000'000;   // [ns]
+  for (auto _ : state) {
+    std::vector<std::int64_t> gaps;  // [ns] above 10 us
+    gaps.reserve(1 << 20);
+    std::vector<std::uint8_t> window_hit;  // per 1 ms window of spin: a gap above 100 us
+    window_hit.reserve(static_cast<std::size_t>(kSeconds * 1000.0) + 16);
+    bool fifo = false;
+    bool pinned = false;
+    std::int64_t spun = 0;  // [ns]
+    std::thread t([&] {
+      if (pin) pinned = pin_current_thread(allowed_cpus().back()).empty();
+      if (want_fifo) fifo = set_fifo_priority(80).empty();
+      const auto total = static_cast<std::int64_t>(kSeconds * 1e9);
+      while (spun < total) {
+        const std::int64_t start = mono_ns();
+        std::int64_t prev = start;
+        std::int64_t window_end = start + 1'000'000;
+        bool hit = false;
+        while (prev - start < kBurst) {
+          const std::int64_t now = mono_ns();
+          const std::int64_t g = now - prev;
+          if (g > 10'000 && gaps.size() < gaps.capacity()) gaps.push_back(g);
+          if (g > 100'000) hit = true;
+          while (now >= window_end) {
+            window_hit.push_back(hit ? 1 : 0);
+            hit = false;
+            window_end += 1'000'000;
+          }
+          prev = now;
+        }
+        spun += prev - start;
+        const std::int64_t d = mono_ns() + kPause;
+        const timespec ts{static_cast<time_t>(d / 1000000000LL),
+                          static_cast<long>(d % 1000000000LL)};
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+        }
+      }
+    });
+    t.join();
+    auto count_over = [&](std::int64_t ns) {
+      return static_cast<double>(
+          std::count_if(gaps.begin(), gaps.end(), [ns](std::int64_t g) { return g > ns; }));
+    };
+    std::int64_t lost = 0;
+    for (std::int64_t g : gaps) lost += g;
+    const double windows = static_cast<double>(window_hit.size());
+    const double hit_windows =
+        static_cast<double>(std::count(window_hit.begin(), window_hit.end(), std::uint8_t{1}));
+    state.counters["gaps_over_20us"] = count_over(20'000);
+    state.counters["gaps_over_100us"] = count_over(100'000);
+    state.counters["gaps_over_1ms"] = count_over(1'000'000);
+    state.counters["gap_max_us"] =
+        gaps.empty() ? 0.0
+                     : 1e-3 * static_cast<double>(*std::max_element(gaps.begin(), gaps.end()));
+    state.counters["windows_1ms_hit_pct"] = windows > 0 ? 100.0 * hit_windows / windows : 0.0;
+    state.counters["lost_pct"] =
+        spun > 0 ? 100.0 * static_cast<double>(lost) / static_cast<double>(spun) : 0.0;
+    state.counters["spun_s"] = 1e-9 * static_cast<double>(spun);
+    state.counters["rt"] = fifo ? 1 : 0;
+    state.counters["pinned"] = pinned ? 1 : 0;
+  }
+}
+
 // policy: 0 sleep, 1 sleep-spin (100 us), 2 spin, 3 adaptive (from 100 us); pin: the haptic
 // thread on the last CPU, the process's other threads off it; chunk_us: the sleep_chunk
 void BM_LoopJitter(benchmark::State& state) {
@@ -203,6 +281,14 @@ BENCHMARK(BM_WakeLatency)
     ->Args({900, 0, 0, 0})
     ->Args({900, 1, 0, 0})
     ->Args({200, 0, 0, 0})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_SpinGaps)
+    ->ArgNames({"pin", "fifo"})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Args({1, 0})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
