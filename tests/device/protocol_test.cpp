@@ -44,6 +44,17 @@ void feed(FrameDecoder& d, const std::vector<std::uint8_t>& bytes, Collected& c,
   }
 }
 
+// the bytes as docs/protocol.md §5 writes them: two hex digits each, separated by spaces
+std::string hex(const std::uint8_t* p, std::size_t n) {
+  std::string s;
+  char b[4];
+  for (std::size_t i = 0; i < n; ++i) {
+    std::snprintf(b, sizeof b, i ? " %02x" : "%02x", p[i]);
+    s += b;
+  }
+  return s;
+}
+
 }  // namespace
 
 TEST(Crc16, MatchesTheCcittFalseCheckValue) {
@@ -226,15 +237,6 @@ TEST(Decoder, SurvivesRandomBytesAndStillDecodesFramesAfterThem) {
 
 TEST(Frame, DocumentedExamplesMatchByteForByte) {
   // docs/protocol.md §5
-  auto hex = [](const std::uint8_t* p, std::size_t n) {
-    std::string s;
-    char b[4];
-    for (std::size_t i = 0; i < n; ++i) {
-      std::snprintf(b, sizeof b, i ? " %02x" : "%02x", p[i]);
-      s += b;
-    }
-    return s;
-  };
   std::uint8_t f[kMaxFrame];
   Motion m{7000, 0.0125, 0.5, 0};
   std::size_t n = encode_motion(m, 7, f);
@@ -512,15 +514,6 @@ TEST(FrameV2, RejectsNonFiniteChannelValues) {
 
 TEST(FrameV2, DocumentedExamplesMatchByteForByte) {
   // docs/protocol.md §5, version 2
-  auto hex = [](const std::uint8_t* p, std::size_t n) {
-    std::string s;
-    char b[4];
-    for (std::size_t i = 0; i < n; ++i) {
-      std::snprintf(b, sizeof b, i ? " %02x" : "%02x", p[i]);
-      s += b;
-    }
-    return s;
-  };
   std::uint8_t f[kMaxFrame];
   MotionV2 m;
   m.device_time_us = 7000;
