@@ -23,6 +23,7 @@ struct CalibrateOptions {
   std::string out;
   std::string report;
   std::vector<std::string> overrides;
+  int instrument = -1;
 };
 
 void print_stats(const char* set, const char* what, const calib::ErrorStats& e) {
@@ -40,6 +41,7 @@ void run_calibrate(const CalibrateOptions& o) {
   cfg.overrides = o.overrides;
   cfg.train = o.train;
   cfg.test = o.test;
+  cfg.instrument = o.instrument;
   cfg.log = [](const std::string& s) { std::fprintf(stderr, "angioforce: %s\n", s.c_str()); };
   const calib::CalibRun run = calib::run_calibration(cfg);
   const nlohmann::json doc = calib::weights_to_json(run.result, run.provenance);
@@ -98,6 +100,10 @@ void register_calibrate(CLI::App& app) {
       ->delimiter(',');
   cmd->add_option("--out", o->out, "weights.json to write")->required();
   cmd->add_option("--report", o->report, "directory for the HTML/SVG report");
+  cmd->add_option("--instrument", o->instrument,
+                  "for an instrument set: the instrument K to calibrate (0 the outer one); its "
+                  "references are set traces, columns _K (docs/calibration.md)")
+      ->check(CLI::Range(0, 2));
   cmd->add_option("--set", o->overrides,
                   "override a scenario parameter by its dotted JSON path, key.path=value "
                   "(repeatable)");

@@ -182,8 +182,7 @@ void print_summary(const Scenario& sc, const Model& m, const std::vector<StepRep
 
 // an instrument set (docs/scenario.md "Instrument sets"): one trace with columns per instrument
 void run_simulate_set(const Scenario& sc, const std::string& out) {
-  const CoaxialModel model =
-      build_coaxial_model(make_coaxial_spec(sc.spec, sc.instruments, sc.coaxial));
+  const CoaxialModel model = build_coaxial_model(coaxial_spec_of(sc));
   SimulateOptions opt;
   const bool tty = ::isatty(STDERR_FILENO) == 1;
   auto bar = std::make_shared<ProgressBar>();

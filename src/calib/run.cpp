@@ -8,6 +8,7 @@
 
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/io/trace.hpp"
+#include "angioforce/sim/coaxial.hpp"
 #include "angioforce/sim/simulate.hpp"
 
 namespace af::calib {
@@ -53,6 +54,59 @@ Trajectory trajectory_of(const std::vector<StepReport>& reference, const std::st
   return traj;
 }
 
+namespace {
+
+// an instrument set: every reference is a set trace; all instruments' motion is replayed in the
+// coaxial model, and instrument k's forces are compared with the reference's columns _k
+CalibRun run_set_calibration(const CalibConfig& cfg, const Scenario& scen) {
+  const int n = static_cast<int>(scen.instruments.size());
+  const int k = cfg.instrument;
+  if (k < 0 || k >= n)
+    throw InputError("calibrate: " + scen.name + " has an instrument set of " + std::to_string(n) +
+                     "; give --instrument K with K in 0.." + std::to_string(n - 1) +
+                     " (0 the outer one)");
+  const CoaxialModel model = build_coaxial_model(coaxial_spec_of(scen));
+
+  CalibRun run;
+  run.provenance.scenario = scen.name;
+  run.provenance.scenario_source = scen.source;
+  run.provenance.overrides = cfg.overrides;
+  run.provenance.train = cfg.train;
+  run.provenance.test = cfg.test;
+  run.provenance.instrument = scen.instruments[static_cast<std::size_t>(k)].name;
+  run.provenance.instrument_index = k;
+  run.provenance.n_nodes = model.models[static_cast<std::size_t>(k)].n_nodes;
+  run.provenance.dt = scen.spec.dt;
+
+  auto add = [&](const std::string& path, bool held_out) {
+    const std::vector<TraceRow> ref = read_trace_csv(path, k);
+    std::vector<Trajectory> set;
+    for (int j = 0; j < n; ++j) {
+      const std::string name = path + " (instrument " + std::to_string(j) + ")";
+      set.push_back(j == k ? trajectory_of(ref, name)
+                           : trajectory_of(read_trace_csv(path, j, false), name));
+    }
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "%s: running %s on %s trajectory (%.2f s, %zu samples), instrument %d of %d",
+                  path.c_str(), scen.name.c_str(), held_out ? "held-out" : "training",
+                  set[0].duration() - set[0].t.front(), ref.size(), k, n);
+    if (cfg.log) cfg.log(msg);
+    const std::vector<CoaxialStepReport> reports = simulate(model, set);
+    std::vector<StepReport> ours;
+    ours.reserve(reports.size());
+    for (const CoaxialStepReport& r : reports)
+      ours.push_back(r.instrument[static_cast<std::size_t>(k)]);
+    run.traces.push_back(align_trace(ref, ours, path, held_out));
+  };
+  for (const std::string& f : cfg.train) add(f, false);
+  for (const std::string& f : cfg.test) add(f, true);
+  run.result = calibrate(run.traces);
+  return run;
+}
+
+}  // namespace
+
 CalibRun run_calibration(const CalibConfig& cfg) {
   auto log = [&](const std::string& s) {
     if (cfg.log) cfg.log(s);
@@ -61,6 +115,10 @@ CalibRun run_calibration(const CalibConfig& cfg) {
 
   // the model, once, for every trajectory
   const Scenario scen = load_scenario(cfg.scenario, cfg.overrides);
+  if (scen.coaxial_set()) return run_set_calibration(cfg, scen);
+  if (cfg.instrument >= 0)
+    throw InputError("calibrate: --instrument " + std::to_string(cfg.instrument) + ": " +
+                     scen.name + " has a single instrument, not an instrument set");
   const Model model = build_model(scen.spec);
 
   CalibRun run;

@@ -88,6 +88,7 @@ json weights_to_json(const CalibResult& r, const Provenance& p) {
                            {"instrument", p.instrument},
                            {"n_nodes", p.n_nodes},
                            {"dt_s", p.dt}};
+  if (p.instrument_index >= 0) doc["provenance"]["instrument_index"] = p.instrument_index;
   return doc;
 }
 

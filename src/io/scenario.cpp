@@ -539,13 +539,14 @@ Section read_section(Obj& c, const Section& def) {
 }
 
 InstrumentParams read_instrument_in(Obj& in);
+FusionWeights read_fusion(Obj& root);
 InstrumentParams read_instrument(Obj& root) {
   Obj in = root.object("instrument");
   return read_instrument_in(in);
 }
 
 // instruments: [outer, ..., inner], each read as `instrument` is; coaxial: their contact
-void read_instrument_set(Obj& root, Scenario& sc) {
+void read_instrument_set(Obj& root, Scenario& sc, std::vector<bool>& own_fusion) {
   const json* list = root.find("instruments");
   if (!list->is_array() || list->size() < 2 || list->size() > 3)
     fail(root.ctx(), "instruments must be a list of 2 or 3 instruments, outer first");
@@ -553,7 +554,13 @@ void read_instrument_set(Obj& root, Scenario& sc) {
   for (std::size_t k = 0; k < list->size(); ++k) {
     out_list.push_back(json::object());
     Obj in(root.ctx(), (*list)[k], "instruments[" + std::to_string(k) + "]", out_list.back());
+    // its own fusion weights, read as the scenario's `fusion` is; without, the scenario's
+    // (filled in by read_scenario once that is read)
+    std::optional<FusionWeights> fusion;
+    if (in.has("fusion")) fusion = read_fusion(in);
     sc.instruments.push_back(read_instrument_in(in));
+    sc.instrument_fusion.push_back(fusion.value_or(FusionWeights{}));
+    own_fusion.push_back(fusion.has_value());
   }
   Obj c = root.object("coaxial");
   sc.coaxial.mu = c.number("mu", sc.coaxial.mu, non_negative());
@@ -696,7 +703,13 @@ InstrumentParams read_instrument_in(Obj& in) {
     validate(p);
     (void)p.node_arc_lengths();  // the grading fits the node count
   } catch (const std::invalid_argument& e) {
-    fail(in.ctx(), e.what());
+    // the engine names "instrument.<key> ..."; in a set, name the entry (instruments[k].<key>)
+    std::string msg = e.what();
+    const std::string prefix = "instrument.";
+    const std::size_t sp = msg.find(' ');
+    if (msg.rfind(prefix, 0) == 0 && sp != std::string::npos)
+      msg = in.key_path(msg.substr(prefix.size(), sp - prefix.size())) + msg.substr(sp);
+    fail(in.ctx(), msg);
   }
   return p;
 }
@@ -779,7 +792,10 @@ FusionWeights read_fusion(Obj& root) {
       }
     }
   } catch (const std::invalid_argument& e) {
-    fail(fu.ctx(), e.what());
+    // the fusion module names "fusion ..."; an instrument's own names its entry
+    std::string msg = e.what();
+    if (msg.rfind("fusion", 0) == 0) msg = root.key_path("fusion") + msg.substr(6);
+    fail(fu.ctx(), msg);
   }
   fu.find("weights");
   fu.find("variances_n2");
@@ -1077,9 +1093,10 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   spec.name = sc.name;
   spec.lumen = vessel.lumen;
   spec.access = vessel.access;
+  std::vector<bool> own_fusion;  // instruments[k] has its own fusion key
   if (root.has("instruments")) {
     if (root.has("instrument")) fail(ctx, "give instrument or instruments, not both");
-    read_instrument_set(root, sc);
+    read_instrument_set(root, sc, own_fusion);
     spec.instrument = sc.instruments.front();
   } else {
     if (root.has("coaxial")) fail(ctx, "coaxial is only for an instrument set (instruments)");
@@ -1087,6 +1104,8 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   }
   spec.forces = read_forces(root);
   spec.fusion = read_fusion(root);
+  for (std::size_t k = 0; k < sc.instrument_fusion.size(); ++k)
+    if (!own_fusion[k]) sc.instrument_fusion[k] = spec.fusion;
   {
     Obj s = root.object("sim");
     spec.dt = s.number("dt_s", spec.dt, range(kDtRange));
@@ -1113,8 +1132,11 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   // the engine's own checks of the whole spec (the same as build_model's), with the scenario's
   // name in front
   try {
-    validate(spec);
-    if (sc.coaxial_set()) validate(make_coaxial_spec(spec, sc.instruments, sc.coaxial));
+    // a set's own check names the instrument (instruments[k]: ...) and covers spec's
+    if (sc.coaxial_set())
+      validate(coaxial_spec_of(sc));
+    else
+      validate(spec);
   } catch (const std::invalid_argument& e) {
     fail(ctx, e.what());
   }
@@ -1122,5 +1144,12 @@ Scenario load_scenario_from(Scenario sc, Ctx ctx, const std::string& text,
   return sc;
 }
 }  // namespace
+
+CoaxialSpec coaxial_spec_of(const Scenario& sc) {
+  CoaxialSpec cs = make_coaxial_spec(sc.spec, sc.instruments, sc.coaxial);
+  for (std::size_t k = 0; k < cs.instruments.size() && k < sc.instrument_fusion.size(); ++k)
+    cs.instruments[k].fusion = sc.instrument_fusion[k];
+  return cs;
+}
 
 }  // namespace af

@@ -4,6 +4,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <string_view>
 
 #include "angioforce/io/scenario.hpp"
@@ -126,7 +127,7 @@ void write_set_trace_csv(const std::string& path, const std::vector<CoaxialStepR
   f.commit();
 }
 
-std::vector<TraceRow> read_trace_csv(const std::string& path) {
+std::vector<TraceRow> read_trace_csv(const std::string& path, int instrument, bool require_forces) {
   using io_detail::parse_double;
   using io_detail::quoted;
   using io_detail::split_csv_line;
@@ -151,12 +152,27 @@ std::vector<TraceRow> read_trace_csv(const std::string& path) {
     throw InputError(path + ": empty file, expected a header starting with t");
   }
   const auto names = split_csv_line(line);
+  // the column names read: those of trace_header(), or of instrument k of a set trace (t, then
+  // each with the suffix _k)
+  if (instrument < -1 || instrument > 99)
+    throw InputError(path + ": instrument " + std::to_string(instrument) + " must be in 0..99");
+  std::array<std::string, kNumTraceColumns> column;
+  std::string suffix;
+  if (instrument >= 0) {
+    char b[8];
+    std::snprintf(b, sizeof b, "_%d", instrument);
+    suffix = b;
+  }
+  for (int c = 0; c < kNumTraceColumns; ++c) {
+    column[c] = kTraceColumns[c];
+    if (c > 0) column[c].append(suffix);
+  }
   std::array<int, kNumTraceColumns> field_of{};
   field_of.fill(-1);
   for (std::size_t i = 0; i < names.size(); ++i) {
     const std::string_view name = trim(names[i]);
     for (int c = 0; c < kNumTraceColumns; ++c) {
-      if (name != kTraceColumns[c]) continue;
+      if (name != column[c]) continue;
       if (field_of[c] >= 0) {
         throw InputError(path + ":1: column " + std::to_string(i + 1) + ": duplicate column " +
                          std::string(name));
@@ -165,9 +181,9 @@ std::vector<TraceRow> read_trace_csv(const std::string& path) {
     }
   }
   for (int c : {0, 6, 7}) {
-    if (field_of[c] < 0) {
-      throw InputError(path + ":1: missing required column " + kTraceColumns[c] +
-                       " (required: t, f_collision, f_friction)");
+    if (field_of[c] < 0 && (c == 0 || require_forces)) {
+      throw InputError(path + ":1: missing required column " + column[c] +
+                       " (required: " + column[0] + ", " + column[6] + ", " + column[7] + ")");
     }
   }
 
@@ -186,9 +202,8 @@ std::vector<TraceRow> read_trace_csv(const std::string& path) {
     auto fields_of_row = double_fields(row);
     for (int c = 0; c < kNumTraceColumns; ++c) {
       const int fi = field_of[c];
-      const bool required = c == 0 || c == 6 || c == 7;
-      const std::string col =
-          ": column " + std::to_string(fi + 1) + " (" + kTraceColumns[c] + "): ";
+      const bool required = c == 0 || (require_forces && (c == 6 || c == 7));
+      const std::string col = ": column " + std::to_string(fi + 1) + " (" + column[c] + "): ";
       double v = std::nan("");
       if (fi >= 0) {
         const std::string_view field = trim(fields[static_cast<std::size_t>(fi)]);

@@ -11,6 +11,7 @@
 #include "angioforce/calib/report.hpp"
 #include "angioforce/io/scenario.hpp"
 #include "angioforce/io/trace.hpp"
+#include "angioforce/sim/coaxial.hpp"
 #include "angioforce/sim/simulate.hpp"
 
 namespace af::calib {
@@ -150,6 +151,172 @@ TEST(CalibRun, BadReferenceFilesGiveClearErrors) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/ref.csv"), std::string::npos);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// an instrument set: per-instrument references, per-instrument weights
+
+// a catheter over a wire in the paper's bend, coarse; `wire_fusion` is instruments[1]'s own
+// fusion object ("" for none)
+std::string set_scenario(const std::string& wire_fusion) {
+  return R"({"name": "bend-set",
+    "vessel": {"type": "bend", "inlet_length_m": 0.02, "bend_radius_m": 0.03,
+               "bend_angle_rad": 0.5235987755982988, "outlet_length_m": 0.08,
+               "radius_m": 0.004, "wall_thickness_m": 0.0004},
+    "instruments": [
+      {"preset": "catheter-5fr", "length_m": 0.2, "n_nodes": 40},
+      {"preset": "guidewire-035", "length_m": 0.25, "n_nodes": 40)" +
+         (wire_fusion.empty() ? std::string() : ", \"fusion\": " + wire_fusion) + R"(}],
+    "fusion": {"weights": {"collision": 0.856, "friction": 0.144}}})";
+}
+
+// the catheter pushed at 20 mm/s, the wire at 30 mm/s ahead of it
+std::vector<Trajectory> set_push(double duration) {
+  Trajectory c = push(0.02, duration), w = push(0.03, duration);
+  return {c, w};
+}
+
+// a set reference from our set run, as an engine without blood or viscous forces would give it:
+// instrument k's collision scaled by 0.8 and friction by 1.3, the other one's by 1.1 and 0.9,
+// each plus noise
+std::vector<CoaxialStepReport> set_reference(std::vector<CoaxialStepReport> r, int k,
+                                             std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  for (CoaxialStepReport& x : r) {
+    for (std::size_t j = 0; j < x.instrument.size(); ++j) {
+      StepReport& s = x.instrument[j];
+      const bool own = static_cast<int>(j) == k;
+      s.f_collision = (own ? 0.8 : 1.1) * s.f_collision + 1e-3 * unit(rng);
+      s.f_friction = (own ? 1.3 : 0.9) * s.f_friction + 0.5e-3 * unit(rng);
+      s.f_blood = s.f_viscous = s.f_sum = s.f_fused = kNaN;
+    }
+  }
+  return r;
+}
+
+std::string set_scenario_file(const std::string& name, const std::string& wire_fusion) {
+  const std::string path = tmp_path(name);
+  write_text(path, set_scenario(wire_fusion));
+  return path;
+}
+
+TEST(CalibRun, AnInstrumentOfASetCalibratesOnItsOwnColumns) {
+  const std::string scen = set_scenario_file("set.json", "");
+  const Scenario sc = load_scenario(scen);
+  ASSERT_TRUE(sc.coaxial_set());
+  const CoaxialModel model = build_coaxial_model(coaxial_spec_of(sc));
+  const std::vector<CoaxialStepReport> ours = simulate(model, set_push(3.0));
+  ASSERT_GT(ours.size(), 100u);
+  const std::string train = tmp_path("set-train.csv");
+  write_set_trace_csv(train, set_reference(ours, 1, 7));
+
+  for (int k : {0, 1}) {
+    CalibConfig cfg;
+    cfg.scenario = scen;
+    cfg.train = {train};
+    cfg.instrument = k;
+    const CalibRun run = run_calibration(cfg);
+    // sigma_i^2 is the MSE of instrument k's own columns against our replay of the whole set
+    const std::vector<TraceRow> ref = read_trace_csv(train, k);
+    ASSERT_EQ(ref.size(), ours.size());
+    double mse_c = 0.0, mse_f = 0.0;
+    for (std::size_t i = 0; i < ours.size(); ++i) {
+      const StepReport& o = ours[i].instrument[static_cast<std::size_t>(k)];
+      mse_c += std::pow(o.f_collision - ref[i].f_collision, 2);
+      mse_f += std::pow(o.f_friction - ref[i].f_friction, 2);
+    }
+    mse_c /= static_cast<double>(ours.size());
+    mse_f /= static_cast<double>(ours.size());
+    EXPECT_EQ(run.provenance.instrument_index, k);
+    EXPECT_EQ(run.provenance.instrument, sc.instruments[static_cast<std::size_t>(k)].name);
+    EXPECT_EQ(run.provenance.n_nodes, 40);
+    // the wire touched the wall: the noise alone would give 1e-6 N^2
+    if (k == 1) {
+      EXPECT_GT(mse_c, 2e-6);
+    }
+    EXPECT_NEAR(run.result.variance[0], mse_c, 1e-9 * mse_c);
+    EXPECT_NEAR(run.result.variance[1], mse_f, 1e-9 * mse_f);
+    // eq. 16 from those variances
+    EXPECT_NEAR(run.result.weights.w[0], (1 / mse_c) / (1 / mse_c + 1 / mse_f), 1e-9);
+    EXPECT_EQ(weights_to_json(run.result, run.provenance)["provenance"]["instrument_index"], k);
+  }
+}
+
+TEST(CalibRun, WeightsCalibratedForTheWireAreWhatItsFusedForceUses) {
+  // calibrate instrument 1, then load the weights as instruments[1].fusion.weights_file: the
+  // wire's f_fused is sum W_i F_i with them, the catheter keeps the scenario's weights
+  const std::string scen = set_scenario_file("set2.json", "");
+  const Scenario sc = load_scenario(scen);
+  const std::vector<CoaxialStepReport> ours =
+      simulate(build_coaxial_model(coaxial_spec_of(sc)), set_push(2.0));
+  const std::string train = tmp_path("set2-train.csv");
+  write_set_trace_csv(train, set_reference(ours, 1, 11));
+  CalibConfig cfg;
+  cfg.scenario = scen;
+  cfg.train = {train};
+  cfg.instrument = 1;
+  const CalibRun run = run_calibration(cfg);
+  const std::string weights = tmp_path("set2-weights.json");
+  write_text(weights, weights_to_json(run.result, run.provenance).dump(2));
+
+  const Scenario with =
+      load_scenario(set_scenario_file("set3.json", "{\"weights_file\": \"" + weights + "\"}"));
+  ASSERT_EQ(with.instrument_fusion.size(), 2u);
+  EXPECT_DOUBLE_EQ(with.instrument_fusion[1].w[0], run.result.weights.w[0]);
+  EXPECT_DOUBLE_EQ(with.instrument_fusion[0].w[0], 0.856);
+  const CoaxialSpec cs = coaxial_spec_of(with);
+  EXPECT_DOUBLE_EQ(cs.instruments[1].fusion.w[1], run.result.weights.w[1]);
+  const std::vector<CoaxialStepReport> r = simulate(build_coaxial_model(cs), set_push(2.0));
+  double max_fused = 0.0;
+  for (const CoaxialStepReport& x : r) {
+    const StepReport& w = x.instrument[1];
+    const double expect =
+        run.result.weights.w[0] * w.f_collision + run.result.weights.w[1] * w.f_friction;
+    ASSERT_NEAR(w.f_fused, expect, 1e-12 + 1e-12 * std::abs(expect)) << "t = " << w.t;
+    const StepReport& c = x.instrument[0];
+    ASSERT_NEAR(c.f_fused, 0.856 * c.f_collision + 0.144 * c.f_friction,
+                1e-12 + 1e-12 * std::abs(c.f_fused));
+    max_fused = std::max(max_fused, w.f_fused);
+  }
+  EXPECT_GT(max_fused, 1e-3);  // the wire was in contact: the check saw real forces
+}
+
+TEST(CalibRun, ASetNeedsAValidInstrumentIndex) {
+  const std::string scen = set_scenario_file("set4.json", "");
+  auto error_of = [&](const std::string& scenario, int k) {
+    CalibConfig cfg;
+    cfg.scenario = scenario;
+    cfg.overrides = scenario == "bend" ? kCoarse : std::vector<std::string>{};
+    cfg.train = {tmp_path("set-train.csv")};
+    cfg.instrument = k;
+    try {
+      run_calibration(cfg);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of(scen, -1).find("give --instrument K with K in 0..1"), std::string::npos)
+      << error_of(scen, -1);
+  EXPECT_NE(error_of(scen, 2).find("give --instrument K"), std::string::npos);
+  EXPECT_NE(error_of("bend", 0).find("has a single instrument"), std::string::npos)
+      << error_of("bend", 0);
+  // a single-instrument trace given for a set names the missing suffixed column
+  const std::string single = tmp_path("single.csv");
+  write_text(single, "t,insertion,f_collision,f_friction\n0,0,0,0\n0.1,0.001,0,0\n");
+  CalibConfig cfg;
+  cfg.scenario = scen;
+  cfg.train = {single};
+  cfg.instrument = 1;
+  try {
+    run_calibration(cfg);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(single + ":1: missing required column f_collision_1"),
+              std::string::npos)
+        << e.what();
   }
 }
 

@@ -67,5 +67,39 @@ TEST(InstrumentSet, BadSetsNameTheKey) {
             "(no error)");
 }
 
+TEST(InstrumentSet, EachInstrumentMayHaveItsOwnFusionWeights) {
+  const std::string head = R"({"vessel": {"type": "straight"}, "instruments": [)";
+  const Scenario sc = load_scenario_text(head + R"({"preset": "catheter-5fr"},
+        {"preset": "guidewire-035", "fusion": {"weights": {"collision": 0.3, "friction": 0.7}}}],
+      "fusion": {"weights": {"collision": 0.6, "friction": 0.4}}})");
+  ASSERT_EQ(sc.instrument_fusion.size(), 2u);
+  EXPECT_EQ(sc.instrument_fusion[0].w[0], 0.6);  // the scenario's
+  EXPECT_EQ(sc.instrument_fusion[1].w[0], 0.3);  // its own
+  EXPECT_EQ(sc.instrument_fusion[1].w[1], 0.7);
+  const CoaxialSpec cs = coaxial_spec_of(sc);
+  EXPECT_EQ(cs.instruments[0].fusion.w[1], 0.4);
+  EXPECT_EQ(cs.instruments[1].fusion.w[1], 0.7);
+  // the resolved scenario says which instrument has which
+  EXPECT_EQ(sc.json["instruments"][1]["fusion"]["weights"]["collision"], 0.3);
+  EXPECT_FALSE(sc.json["instruments"][0].contains("fusion"));
+  // errors name the entry
+  const std::string bad = error_of(head + R"({"preset": "catheter-5fr"},
+        {"preset": "guidewire-035", "fusion": {"weights": {"collision": 0.3, "friction": 0.3}}}]})");
+  EXPECT_NE(bad.find("instruments[1].fusion"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("sum"), std::string::npos) << bad;
+  // a single instrument has no per-instrument fusion: the key is unknown there
+  EXPECT_NE(error_of(R"({"vessel": {"type": "straight"}, "instrument": {"fusion": {}}})")
+                .find("instrument.fusion"),
+            std::string::npos);
+}
+
+TEST(InstrumentSet, AnInstrumentsEngineErrorNamesItsEntry) {
+  // the grading check of the engine says instrument.n_nodes; in a set it names the entry
+  const std::string m = error_of(
+      R"({"vessel": {"type": "straight"}, "instruments": [{"preset": "catheter-5fr"},
+          {"preset": "guidewire-035-angled", "n_nodes": 40}]})");
+  EXPECT_NE(m.find("instruments[1].n_nodes = 40 is too few"), std::string::npos) << m;
+}
+
 }  // namespace
 }  // namespace af

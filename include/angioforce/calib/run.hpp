@@ -18,6 +18,11 @@ struct CalibConfig {
   std::vector<std::string> overrides;  ///< "key.path=value", as for simulate --set
   std::vector<std::string> train;      ///< reference CSVs to calibrate on (>= 1)
   std::vector<std::string> test;       ///< held-out reference CSVs (may be empty)
+  /// for a scenario with an instrument set: the instrument k (0 the outer one) calibrated. Its
+  /// references are set traces (docs/output-files.md "Trace of an instrument set"): every
+  /// instrument's motion (insertion_j, rotation_j) is replayed, instrument k's forces
+  /// (f_collision_k, ...) are the reference. -1: a single instrument (a set is refused)
+  int instrument = -1;
   /// progress messages ("running bend on a.csv (24.0 s)"); may be empty
   std::function<void(const std::string&)> log;
 };

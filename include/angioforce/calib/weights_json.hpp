@@ -19,6 +19,7 @@ struct Provenance {
   std::vector<std::string> train;      ///< training reference files
   std::vector<std::string> test;       ///< held-out reference files
   std::string instrument;              ///< instrument name of the model
+  int instrument_index = -1;           ///< k of an instrument set's instrument, -1 for one
   int n_nodes = 0;
   double dt = 0.0;  ///< [s]
 };

@@ -30,9 +30,16 @@ struct Scenario {
   std::vector<InstrumentParams> instruments;
   CoaxialParams coaxial;                 ///< contact between the instruments of the set
   std::vector<Trajectory> trajectories;  ///< one per instrument of the set, if it has a trajectory
+  /// the fusion weights of each instrument of the set: its own `instruments[k].fusion`, else
+  /// the scenario's `fusion` (spec.fusion)
+  std::vector<FusionWeights> instrument_fusion;
   bool coaxial_set() const noexcept { return !instruments.empty(); }
-  std::optional<TaskSpec> task;          ///< the training task, if it has one (docs/scenario.md)
+  std::optional<TaskSpec> task;  ///< the training task, if it has one (docs/scenario.md)
 };
+
+/// The coaxial spec of a scenario with an instrument set (make_coaxial_spec of its spec,
+/// instruments and coaxial parameters), each instrument with its own fusion weights.
+CoaxialSpec coaxial_spec_of(const Scenario& scenario);
 
 /// (name, one-line description) of every built-in scenario, sorted by name.
 std::vector<std::pair<std::string, std::string>> builtin_scenarios();

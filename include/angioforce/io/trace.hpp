@@ -34,6 +34,11 @@ using TraceRow = StepReport;
 /// the other columns of trace_header() are optional (absent or empty: NaN; contacts: 0);
 /// unknown columns are ignored. Throws InputError naming file, line and column for missing or
 /// duplicate columns, unparsable or non-finite numbers, wrong field counts, non-monotone t.
-std::vector<TraceRow> read_trace_csv(const std::string& path);
+/// With `instrument` = k >= 0 it reads instrument k of a set trace (docs/output-files.md "Trace
+/// of an instrument set"): the same columns with the suffix _k, t without.
+/// With `require_forces` false, only t is required (a set trace's other instruments, of which
+/// only the motion is read).
+std::vector<TraceRow> read_trace_csv(const std::string& path, int instrument = -1,
+                                     bool require_forces = true);
 
 }  // namespace af
