@@ -59,7 +59,17 @@ nlohmann::json metrics_to_json(const SessionMetrics& m) {
           {"buckling_events", m.task.buckling_events},
           {"prolapse_events", m.task.prolapse_events},
           {"hand_path_length_m", m.task.insertion_path_length},
-          {"total_rotation_rad", m.task.total_rotation}};
+          {"total_rotation_rad", m.task.total_rotation},
+          // as the training view reported them (docs/training-view.md)
+          {"fluoro_time_s", m.imaging.fluoro_time},
+          {"fluoro_pulses", m.imaging.fluoro_pulses},
+          {"cine_runs", m.imaging.cine_runs},
+          {"cine_frames", m.imaging.cine_frames},
+          {"cine_time_s", m.imaging.cine_time},
+          {"dap_proxy_mGy_cm2", m.imaging.dap_proxy},
+          {"air_kerma_proxy_mGy", m.imaging.air_kerma_proxy},
+          {"contrast_volume_mL", m.imaging.contrast_volume * 1e6},
+          {"contrast_injections", m.imaging.contrast_injections}};
 }
 
 nlohmann::json telemetry_to_json(const LoopTelemetry& t) {
@@ -392,6 +402,13 @@ void HapticSession::Impl::HapticLoop::drain_commands() noexcept {
         s_.requests.push(rq);  // full: dropped, the view may ask again
         break;
       }
+      case UiCommand::Type::kImaging:
+        // the view's totals for this scene; a report for an older scene is stale
+        if (c.generation == cur_->spec.generation) {
+          metrics_.imaging = c.imaging;
+          s_.metrics_box.store(metrics_);
+        }
+        break;
     }
   }
 }
@@ -1143,6 +1160,16 @@ std::string format_metrics(const SessionMetrics& m) {
                          t.milestones[static_cast<std::size_t>(i)].name.data(),
                          t.milestones[static_cast<std::size_t>(i)].time);
   }
+  // what the training view reported of its X-ray and contrast, when it used them
+  const ImagingMetrics& x = m.imaging;
+  if ((x.fluoro_pulses > 0 || x.cine_frames > 0 || x.contrast_injections > 0) && n > 0 &&
+      n < static_cast<int>(sizeof b))
+    std::snprintf(b + n, sizeof b - static_cast<std::size_t>(n),
+                  "; fluoroscopy %.1f s (%llu pulses), cine %llu frames, DAP proxy %.0f mGy cm2, "
+                  "contrast %.1f mL",
+                  x.fluoro_time, static_cast<unsigned long long>(x.fluoro_pulses),
+                  static_cast<unsigned long long>(x.cine_frames), x.dap_proxy,
+                  x.contrast_volume * 1e6);
   return b;
 }
 

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 namespace af::web {
@@ -132,11 +134,15 @@ const char* const kMetricColumns[] = {"procedure_time_s",
                                       "prolapse_events",
                                       "hand_path_length_m",
                                       "total_rotation_rad",
-                                      "fluoroscopy_time_s",
-                                      "fluoroscopy_pulses",
+                                      "fluoro_time_s",
+                                      "fluoro_pulses",
+                                      "cine_runs",
                                       "cine_frames",
-                                      "dose_area_product_proxy",
-                                      "contrast_volume_ml",
+                                      "cine_time_s",
+                                      "dap_proxy_mGy_cm2",
+                                      "air_kerma_proxy_mGy",
+                                      "contrast_volume_mL",
+                                      "contrast_injections",
                                       "milestones"};
 
 json xyz(const std::array<double, 3>& p) {
@@ -145,6 +151,7 @@ json xyz(const std::array<double, 3>& p) {
 
 json metrics_object(const SessionMetrics& m) {
   const TaskMetrics& t = m.task;
+  const ImagingMetrics& x = m.imaging;
   json milestones = json::array();
   for (int i = 0; i < std::clamp(t.n_milestones, 0, kMaxMilestones); ++i) {
     const Milestone& ms = t.milestones[static_cast<std::size_t>(i)];
@@ -194,12 +201,16 @@ json metrics_object(const SessionMetrics& m) {
               {"prolapse_events", t.prolapse_events},
               {"hand_path_length_m", finite_or_null(t.insertion_path_length)},
               {"total_rotation_rad", finite_or_null(t.total_rotation)},
-              // filled by the page's fluoroscopy and contrast modules (null from the server)
-              {"fluoroscopy_time_s", nullptr},
-              {"fluoroscopy_pulses", nullptr},
-              {"cine_frames", nullptr},
-              {"dose_area_product_proxy", nullptr},
-              {"contrast_volume_ml", nullptr},
+              // as the page's X-ray and contrast modules last reported them
+              {"fluoro_time_s", finite_or_null(x.fluoro_time)},
+              {"fluoro_pulses", x.fluoro_pulses},
+              {"cine_runs", x.cine_runs},
+              {"cine_frames", x.cine_frames},
+              {"cine_time_s", finite_or_null(x.cine_time)},
+              {"dap_proxy_mGy_cm2", finite_or_null(x.dap_proxy)},
+              {"air_kerma_proxy_mGy", finite_or_null(x.air_kerma_proxy)},
+              {"contrast_volume_mL", finite_or_null(x.contrast_volume * 1e6)},
+              {"contrast_injections", x.contrast_injections},
               {"milestones", std::move(milestones)},
               {"exceedance_spots", std::move(spots)},
               {"tip_events", std::move(events)}};
@@ -229,6 +240,88 @@ std::string csv_field(const json& v) {
     return quote(list);
   }
   return v.dump();
+}
+
+// a client's string as quoted in an error: at most `max` bytes, control characters (a newline
+// would break the one-line error) as '?'
+std::string echo(const std::string& s, std::size_t max) {
+  std::string out = s.substr(0, max);
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  return out;
+}
+
+// the page's X-ray and contrast totals: {"type":"imaging","generation":g, the nine counters};
+// every field present, counts non-negative integers, the rest finite numbers in [0, max]
+bool decode_imaging(const json& j, UiCommand& c, std::string& error) {
+  struct Field {
+    const char* name;
+    double max;            // largest accepted value (a bound, far above any session's)
+    double* real;          // a number, or
+    std::uint64_t* count;  // an integer
+    double scale;          // wire unit -> stored unit
+  };
+  ImagingMetrics& x = c.imaging;
+  const Field fields[] = {
+      {"fluoro_time_s", 1e6, &x.fluoro_time, nullptr, 1.0},
+      {"fluoro_pulses", 1e9, nullptr, &x.fluoro_pulses, 1.0},
+      {"cine_runs", 1e6, nullptr, &x.cine_runs, 1.0},
+      {"cine_frames", 1e9, nullptr, &x.cine_frames, 1.0},
+      {"cine_time_s", 1e6, &x.cine_time, nullptr, 1.0},
+      {"dap_proxy_mGy_cm2", 1e12, &x.dap_proxy, nullptr, 1.0},
+      {"air_kerma_proxy_mGy", 1e9, &x.air_kerma_proxy, nullptr, 1.0},
+      {"contrast_volume_mL", 1e6, &x.contrast_volume, nullptr, 1e-6},  // mL -> m^3
+      {"contrast_injections", 1e6, nullptr, &x.contrast_injections, 1.0},
+  };
+  // exactly these keys
+  for (const auto& item : j.items()) {
+    const std::string& key = item.key();
+    const bool known = key == "type" || key == "generation" ||
+                       std::any_of(std::begin(fields), std::end(fields),
+                                   [&](const Field& f) { return key == f.name; });
+    if (!known) {
+      error = "\"imaging\" message has an unexpected field \"" + echo(key, 32) + "\"";
+      return false;
+    }
+  }
+  const auto g = j.find("generation");
+  if (g == j.end() || !g->is_number_unsigned()) {
+    error = "\"imaging\" message needs a non-negative integer field \"generation\"";
+    return false;
+  }
+  c.generation = g->get<std::uint64_t>();
+  for (const Field& f : fields) {
+    const auto it = j.find(f.name);
+    char bound[32];
+    std::snprintf(bound, sizeof bound, "%g", f.max);
+    if (f.count) {
+      if (it == j.end() || !(it->is_number_unsigned() || it->is_number_integer())) {
+        error = std::string("\"imaging\" message needs an integer field \"") + f.name + "\"";
+        return false;
+      }
+      const std::int64_t v = it->is_number_unsigned()
+                                 ? static_cast<std::int64_t>(std::min<std::uint64_t>(
+                                       it->get<std::uint64_t>(), std::uint64_t{1} << 62))
+                                 : it->get<std::int64_t>();
+      if (v < 0 || static_cast<double>(v) > f.max) {
+        error = std::string("\"imaging\" field \"") + f.name + "\" must be in [0, " + bound + "]";
+        return false;
+      }
+      *f.count = static_cast<std::uint64_t>(v);
+    } else {
+      if (it == j.end() || !it->is_number()) {
+        error = std::string("\"imaging\" message needs a number field \"") + f.name + "\"";
+        return false;
+      }
+      const double v = it->get<double>();
+      if (!(v >= 0.0 && v <= f.max)) {
+        error = std::string("\"imaging\" field \"") + f.name + "\" must be in [0, " + bound + "]";
+        return false;
+      }
+      *f.real = v * f.scale;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -509,6 +602,7 @@ std::optional<ClientMessage> decode_client_message(std::string_view text,
     return std::nullopt;
   }
   const std::string type = type_it->get<std::string>();
+  // (echoed in errors through `echo`: at most 32 bytes, control characters as '?')
   // the type is echoed in error messages: keep them short
   if (type.size() > 32) {
     error = "unknown message type (" + std::to_string(type.size()) + " bytes long)";
@@ -521,7 +615,7 @@ std::optional<ClientMessage> decode_client_message(std::string_view text,
       // a named copy: clang 14 cannot capture a structured binding in a lambda
       const std::string& key = item.key();
       if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
-        error = "\"" + type + "\" message has an unexpected field \"" + key.substr(0, 32) + "\"";
+        error = "\"" + type + "\" message has an unexpected field \"" + echo(key, 32) + "\"";
         return false;
       }
     }
@@ -557,7 +651,7 @@ std::optional<ClientMessage> decode_client_message(std::string_view text,
       return std::nullopt;
     }
     if (std::find(scenarios.begin(), scenarios.end(), name) == scenarios.end()) {
-      error = "unknown scenario \"" + name.substr(0, 64) + "\"";
+      error = "unknown scenario \"" + echo(name, 64) + "\"";
       return std::nullopt;
     }
     out.command.type = T::kScenario;
@@ -581,7 +675,12 @@ std::optional<ClientMessage> decode_client_message(std::string_view text,
     out.command.type = T::kKeys;
     return out;
   }
-  error = "unknown message type \"" + type + "\"";
+  if (type == "imaging") {
+    if (!decode_imaging(j, out.command, error)) return std::nullopt;
+    out.command.type = T::kImaging;
+    return out;
+  }
+  error = "unknown message type \"" + echo(type, 32) + "\"";
   return std::nullopt;
 }
 

@@ -452,6 +452,8 @@ void Server::Impl::handle_client_text(Client& c, std::string_view text) {
     // key messages come many per second: acknowledge only a dropped one
     if (queued) return;
   }
+  // the page reports its imaging totals a few times a second: the same
+  if (msg->command.type == UiCommand::Type::kImaging && queued) return;
   push_text(c, std::make_shared<const std::string>(encode_ack(msg->name, queued)));
 }
 

@@ -156,6 +156,73 @@ TEST(HapticLoop, KeysPauseResetAndScenarioSwitchReplayExactly) {
   EXPECT_EQ(rec.scenes.size(), 3u);
 }
 
+// the view's imaging report lands in the metrics of its scene; a reset zeroes it and a report
+// still meant for the old scene is ignored
+TEST(HapticLoop, ImagingReportIsKeptForItsSceneAndClearedByReset) {
+  SessionOptions o = aft::base_options();
+  HapticSession s(o);
+  s.start();
+  auto wait_metrics = [&](auto&& done) {
+    for (int i = 0; i < 300 && !done(s.metrics()); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    return s.metrics();
+  };
+  UiCommand im{UiCommand::Type::kImaging};
+  im.generation = 0;
+  im.imaging.fluoro_time = 4.25;
+  im.imaging.fluoro_pulses = 64;
+  im.imaging.cine_runs = 1;
+  im.imaging.cine_frames = 15;
+  im.imaging.cine_time = 1.0;
+  im.imaging.dap_proxy = 812.5;
+  im.imaging.air_kerma_proxy = 3.5;
+  im.imaging.contrast_volume = 12e-6;
+  im.imaging.contrast_injections = 1;
+  ASSERT_TRUE(s.post(im));
+  SessionMetrics m = wait_metrics([](const SessionMetrics& x) { return x.imaging.fluoro_pulses; });
+  EXPECT_EQ(m.imaging.fluoro_time, 4.25);
+  EXPECT_EQ(m.imaging.fluoro_pulses, 64u);
+  EXPECT_EQ(m.imaging.cine_frames, 15u);
+  EXPECT_EQ(m.imaging.dap_proxy, 812.5);
+  EXPECT_EQ(m.imaging.contrast_volume, 12e-6);
+  // the latest report replaces the previous one (the page sends its totals)
+  im.imaging.fluoro_pulses = 80;
+  ASSERT_TRUE(s.post(im));
+  m = wait_metrics([](const SessionMetrics& x) { return x.imaging.fluoro_pulses == 80; });
+  EXPECT_EQ(m.imaging.fluoro_pulses, 80u);
+  // a report for another scene generation changes nothing
+  UiCommand other = im;
+  other.generation = 7;
+  other.imaging.fluoro_pulses = 999;
+  ASSERT_TRUE(s.post(other));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(s.metrics().imaging.fluoro_pulses, 80u);
+  // reset: a new scene, the counters start again at zero
+  ASSERT_TRUE(s.post(UiCommand{UiCommand::Type::kReset}));
+  Snapshot snap;
+  for (int i = 0; i < 300 && (s.read_snapshot(snap), snap.scene_generation == 0); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  ASSERT_EQ(snap.scene_generation, 1u);
+  m = s.metrics();
+  EXPECT_EQ(m.imaging.fluoro_pulses, 0u);
+  EXPECT_EQ(m.imaging.fluoro_time, 0.0);
+  EXPECT_EQ(m.imaging.contrast_volume, 0.0);
+  EXPECT_EQ(m.imaging.dap_proxy, 0.0);
+  // the old scene's report arriving late is stale
+  ASSERT_TRUE(s.post(im));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(s.metrics().imaging.fluoro_pulses, 0u);
+  // the new scene's
+  im.generation = 1;
+  im.imaging.fluoro_pulses = 3;
+  ASSERT_TRUE(s.post(im));
+  m = wait_metrics([](const SessionMetrics& x) { return x.imaging.fluoro_pulses == 3; });
+  EXPECT_EQ(m.imaging.fluoro_pulses, 3u);
+  EXPECT_NE(format_metrics(m).find("3 pulses"), std::string::npos) << format_metrics(m);
+  s.post(UiCommand{UiCommand::Type::kStop});
+  ASSERT_TRUE(s.wait_for(10.0));
+}
+
 TEST(HapticLoop, TickAllocatesNothing) {
   SessionOptions o = aft::base_options();
   o.trajectory = make_constant_speed(0.03, 1.0);

@@ -197,6 +197,8 @@ class FakeLiveSession final : public LiveSession {
       if (c.type == T::kStop) run_ = RunState::kStopped;
       if (c.type == T::kReset) load(scene_->scenario_name);
       if (c.type == T::kScenario) load(c.scenario.data());
+      // as the runtime: the view's imaging totals for the current scene only
+      if (c.type == T::kImaging && c.generation == scene_->generation) metrics_.imaging = c.imaging;
     }
     if (run_ != RunState::kRunning) {
       // paused or stopped: still publish what changed (run state, a new scene)

@@ -198,6 +198,21 @@ TEST(ClientMessage, AcceptsEveryDocumentedCommand) {
   EXPECT_FALSE(k.pull);
   EXPECT_FALSE(k.rotate_ccw);
   EXPECT_TRUE(k.rotate_cw);
+  const UiCommand im =
+      accept(R"({"type":"imaging","generation":3,"fluoro_time_s":42.5,"fluoro_pulses":638,)"
+             R"("cine_runs":2,"cine_frames":31,"cine_time_s":2.0625,"dap_proxy_mGy_cm2":4096.5,)"
+             R"("air_kerma_proxy_mGy":16.25,"contrast_volume_mL":12.5,"contrast_injections":3})");
+  EXPECT_EQ(im.type, UiCommand::Type::kImaging);
+  EXPECT_EQ(im.generation, 3u);
+  EXPECT_EQ(im.imaging.fluoro_time, 42.5);
+  EXPECT_EQ(im.imaging.fluoro_pulses, 638u);
+  EXPECT_EQ(im.imaging.cine_runs, 2u);
+  EXPECT_EQ(im.imaging.cine_frames, 31u);
+  EXPECT_EQ(im.imaging.cine_time, 2.0625);
+  EXPECT_EQ(im.imaging.dap_proxy, 4096.5);
+  EXPECT_EQ(im.imaging.air_kerma_proxy, 16.25);
+  EXPECT_NEAR(im.imaging.contrast_volume, 12.5e-6, 1e-18);  // [m^3]
+  EXPECT_EQ(im.imaging.contrast_injections, 3u);
   std::string error;
   const auto ping = decode_client_message(R"({"type":"ping"})", kScenarios, error);
   ASSERT_TRUE(ping);
@@ -227,8 +242,54 @@ TEST(ClientMessage, RefusesMalformedMessagesWithAReason) {
       {R"({"type":")" + std::string(40, 'z') + "\"}", "unknown message type"},
       {std::string(kMaxClientMessageBytes + 1, ' '), "exceeds the limit"},
   };
+  // the imaging report: every field, each of its type and in its range
+  const std::string ok_fields =
+      R"("fluoro_time_s":1,"fluoro_pulses":15,"cine_runs":0,"cine_frames":0,"cine_time_s":0,)"
+      R"("dap_proxy_mGy_cm2":2.5,"air_kerma_proxy_mGy":0.25,"contrast_volume_mL":0,)"
+      R"("contrast_injections":0)";
+  auto imaging = [&](const std::string& head, const std::string& replace_from = "",
+                     const std::string& replace_to = "") {
+    std::string f = ok_fields;
+    if (!replace_from.empty()) f.replace(f.find(replace_from), replace_from.size(), replace_to);
+    return R"({"type":"imaging",)" + head + f + "}";
+  };
+  std::string error;
+  ASSERT_TRUE(decode_client_message(imaging(R"("generation":1,)"), kScenarios, error)) << error;
+  const std::vector<std::pair<std::string, std::string>> imaging_cases{
+      {imaging(""), "integer field \"generation\""},
+      {imaging(R"("generation":-1,)"), "integer field \"generation\""},
+      {imaging(R"("generation":1.5,)"), "integer field \"generation\""},
+      {imaging(R"("generation":1,"extra":0,)"), "unexpected field \"extra\""},
+      // the client's strings are quoted on one line
+      {imaging(R"("generation":1,"a\nb":0,)"), "unexpected field \"a?b\""},
+      {R"({"type":"one\nline"})", "unknown message type \"one?line\""},
+      {imaging(R"("generation":1,)", R"("fluoro_pulses":15,)", ""), "field \"fluoro_pulses\""},
+      {imaging(R"("generation":1,)", R"("fluoro_pulses":15)", R"("fluoro_pulses":1.5)"),
+       "integer field \"fluoro_pulses\""},
+      {imaging(R"("generation":1,)", R"("fluoro_pulses":15)", R"("fluoro_pulses":-2)"),
+       "\"fluoro_pulses\" must be in [0, 1e+09]"},
+      {imaging(R"("generation":1,)", R"("fluoro_pulses":15)",
+               R"("fluoro_pulses":99999999999999999999999)"),
+       "\"fluoro_pulses\""},
+      {imaging(R"("generation":1,)", R"("fluoro_time_s":1)", R"("fluoro_time_s":"1")"),
+       "number field \"fluoro_time_s\""},
+      {imaging(R"("generation":1,)", R"("fluoro_time_s":1)", R"("fluoro_time_s":-0.5)"),
+       "\"fluoro_time_s\" must be in [0, 1e+06]"},
+      {imaging(R"("generation":1,)", R"("fluoro_time_s":1)", R"("fluoro_time_s":1e400)"),
+       "not valid JSON"},
+      {imaging(R"("generation":1,)", R"("contrast_volume_mL":0)", R"("contrast_volume_mL":1e7)"),
+       "\"contrast_volume_mL\" must be in [0, 1e+06]"},
+      {imaging(R"("generation":1,)", R"("dap_proxy_mGy_cm2":2.5)", R"("dap_proxy_mGy_cm2":null)"),
+       "number field \"dap_proxy_mGy_cm2\""},
+  };
+  for (const auto& [text, reason] : imaging_cases) {
+    error.clear();
+    EXPECT_FALSE(decode_client_message(text, kScenarios, error)) << text;
+    EXPECT_NE(error.find(reason), std::string::npos) << text << " -> " << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;  // one line
+  }
   for (const auto& [text, reason] : cases) {
-    std::string error;
+    error.clear();
     EXPECT_FALSE(decode_client_message(text, kScenarios, error)) << text;
     EXPECT_NE(error.find(reason), std::string::npos) << text << " -> " << error;
   }
@@ -274,16 +335,27 @@ TEST(MetricsMessage, JsonAndCsvCarryTheSameValues) {
   m.task.milestones[1] = {1, kTaskNaN, {'b', '\0'}};
   m.task.n_spots = 1;
   m.task.spots[0] = {1.0, 0.25, 0.875, {0.01, 0.02, 0.03}, 1, 0.015};
+  // the page's imaging totals as the session holds them (contrast in m^3, written in mL)
+  m.imaging.fluoro_time = 42.5;
+  m.imaging.fluoro_pulses = 638;
+  m.imaging.cine_runs = 2;
+  m.imaging.cine_frames = 31;
+  m.imaging.cine_time = 2.0625;
+  m.imaging.dap_proxy = 4096.5;
+  m.imaging.air_kerma_proxy = 16.25;
+  m.imaging.contrast_volume = 12.5e-6;
+  m.imaging.contrast_injections = 3;
   EXPECT_EQ(metrics_csv(m, "say \"hi\""),
             "scenario,procedure_time_s,tip_path_length_m,max_proximal_force_N,"
             "mean_proximal_force_N,time_above_threshold_s,wall_contacts,"
             "excessive_deformation_events,task_state,time_to_target_s,task_completed_s,"
             "wall_force_limit_N,wall_force_exceedances,wall_force_exceedance_time_s,"
             "peak_wall_force_N,buckling_events,prolapse_events,hand_path_length_m,"
-            "total_rotation_rad,fluoroscopy_time_s,fluoroscopy_pulses,cine_frames,"
-            "dose_area_product_proxy,contrast_volume_ml,milestones\n"
+            "total_rotation_rad,fluoro_time_s,fluoro_pulses,cine_runs,cine_frames,cine_time_s,"
+            "dap_proxy_mGy_cm2,air_kerma_proxy_mGy,contrast_volume_mL,contrast_injections,"
+            "milestones\n"
             "\"say \"\"hi\"\"\",61.5,0.412,0.73,0.21,1.25,14,2,\"succeeded\",12.5,13.5,0.5,3,0.25,"
-            "0.875,1,0,0.625,1.5,,,,,,\"a=0.001;b=\"\n");
+            "0.875,1,0,0.625,1.5,42.5,638,2,31,2.0625,4096.5,16.25,12.5,3,\"a=0.001;b=\"\n");
   const json jt = json::parse(metrics_json(m, "x"));
   EXPECT_EQ(jt["task_state"], "succeeded");
   EXPECT_EQ(jt["milestones"][0]["branch"], "a");
@@ -293,7 +365,10 @@ TEST(MetricsMessage, JsonAndCsvCarryTheSameValues) {
   EXPECT_EQ(jt["exceedance_spots"][0]["position_m"], json::array({0.01, 0.02, 0.03}));
   EXPECT_EQ(jt["exceedance_spots"][0]["peak_N"], 0.875);
   EXPECT_EQ(jt["exceedance_spots"][0]["branch_index"], 1);
-  EXPECT_TRUE(jt["contrast_volume_ml"].is_null());  // the page fills it
+  EXPECT_EQ(jt["fluoro_pulses"], 638);
+  EXPECT_EQ(jt["dap_proxy_mGy_cm2"], 4096.5);
+  EXPECT_NEAR(jt["contrast_volume_mL"].get<double>(), 12.5, 1e-12);
+  EXPECT_EQ(jt["contrast_injections"], 3);
   EXPECT_TRUE(jt["tip_events"].empty());
   const json msg = json::parse(encode_metrics(m, RunState::kStopped));
   EXPECT_EQ(msg["type"], "metrics");

@@ -76,6 +76,21 @@ struct SceneInfo {
   std::optional<TaskSpec> task;     ///< the scenario's training task, if any
 };
 
+/// What the training view's X-ray and contrast modules counted (docs/training-view.md "Dose and
+/// contrast accounting"). The page measures them and reports its totals for the current scene;
+/// the session keeps the latest report so that the metrics downloads carry them.
+struct ImagingMetrics {
+  double fluoro_time = 0.0;               ///< [s] with the fluoroscopy pedal pressed
+  std::uint64_t fluoro_pulses = 0;        ///< fluoroscopy pulses fired
+  std::uint64_t cine_runs = 0;            ///< cine acquisitions
+  std::uint64_t cine_frames = 0;          ///< cine frames in all runs
+  double cine_time = 0.0;                 ///< [s] with the cine pedal pressed
+  double dap_proxy = 0.0;                 ///< [mGy cm^2] dose-area-product proxy (not a dose)
+  double air_kerma_proxy = 0.0;           ///< [mGy] reference air kerma proxy (not a dose)
+  double contrast_volume = 0.0;           ///< [m^3] contrast injected
+  std::uint64_t contrast_injections = 0;  ///< injections
+};
+
 /// Metrics of a session (issue 6 §7), accumulated every tick.
 struct SessionMetrics {
   double procedure_time = 0.0;                     ///< [s] time in the running state
@@ -87,13 +102,19 @@ struct SessionMetrics {
   std::uint64_t excessive_deformation_events = 0;  ///< onsets of dX > max_deformation
   /// task state, milestones, wall-force exceedances, tip events, the hand's path (task.hpp)
   TaskMetrics task;
+  /// the view's X-ray and contrast counters, as last reported for this scene (zero until then)
+  ImagingMetrics imaging;
 };
 
 /// A command from a view. Keys are held-state: the virtual device moves while held.
 struct UiCommand {
-  enum class Type : std::uint8_t { kStart, kPause, kReset, kStop, kScenario, kKeys } type;
+  enum class Type : std::uint8_t { kStart, kPause, kReset, kStop, kScenario, kKeys, kImaging } type;
   bool push = false, pull = false, rotate_ccw = false, rotate_cw = false;  ///< for kKeys
   std::array<char, 128> scenario{};  ///< for kScenario: a built-in name, NUL-terminated
+  /// for kImaging: the view's counters for the scene of `generation` (a report for another
+  /// scene, e.g. one sent before a reset arrived, is ignored)
+  ImagingMetrics imaging{};
+  std::uint64_t generation = 0;
 };
 
 /// What a running session offers to other threads. Every call is thread-safe and never blocks

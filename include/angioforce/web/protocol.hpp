@@ -78,8 +78,13 @@ struct ClientMessage {
 ///   {"type":"start"|"pause"|"reset"|"stop"|"ping"}
 ///   {"type":"scenario","name":"<one of `scenarios`>"}
 ///   {"type":"keys","push":b,"pull":b,"ccw":b,"cw":b}
+///   {"type":"imaging","generation":g,"fluoro_time_s":x,"fluoro_pulses":n,"cine_runs":n,
+///    "cine_frames":n,"cine_time_s":x,"dap_proxy_mGy_cm2":x,"air_kerma_proxy_mGy":x,
+///    "contrast_volume_mL":x,"contrast_injections":n}  (the page's X-ray and contrast totals for
+///    the scene of generation g; n integers >= 0, x finite >= 0, each below a bound)
 /// Returns nullopt and sets `error` to a one-line reason on anything else (not JSON, not an
-/// object, unknown type, missing/extra/mistyped field, unknown scenario, too long).
+/// object, unknown type, missing/extra/mistyped field, unknown scenario, a number out of its
+/// range, too long).
 std::optional<ClientMessage> decode_client_message(std::string_view text,
                                                    const std::vector<std::string>& scenarios,
                                                    std::string& error);
