@@ -3,7 +3,8 @@
 import assert from 'node:assert/strict';
 import test from 'node:test';
 
-import { CINE_FACTOR, CINE_RATE, D_REF, DoseCounter, K_PULSE, XrayControl, exposedFraction } from '../../web/src/dose.js';
+import { CINE_FACTOR, CINE_RATE, D_REF, DoseCounter, IMAGING_FIELDS, K_PULSE, XrayControl, exposedFraction, imagingReportRows } from '../../web/src/dose.js';
+import { IMAGING_KEYS, msg } from '../../web/src/protocol.js';
 
 const near = (a, b, tol, what) => assert.ok(Math.abs(a - b) <= tol, `${what}: ${a}, expected ${b} +- ${tol}`);
 const FULL = { diameter: D_REF, iris: 1, shutter: 1 };
@@ -89,4 +90,57 @@ test('dose proxy: pulse count x field area; magnification costs kerma, collimati
   near(mt.contrast_volume_mL, 8, 1e-9, 'contrast volume');
   assert.equal(mt.contrast_injections, 1);
   assert.equal(mt.cine_frames, 1);
+});
+
+test('a new scene starts the counters again; a pedal held through it keeps exposing', () => {
+  const x = new XrayControl();
+  x.pedal('fluoro', true, 0);
+  x.advance(1, FULL); // 16 pulses at 15 p/s: t = 0, 1/15, ..., 1
+  x.dose.addContrast(10e-6);
+  assert.equal(x.dose.pulses, 16);
+  x.resetCounters(1.5); // pulses up to 1.5 s belong to the old scene
+  for (const [k, v] of Object.entries(x.dose.metrics())) assert.equal(v, 0, `${k} after the reset`);
+  // still held: the schedule goes on (next pulse at 23/15 s), time counts from the reset
+  x.advance(2, FULL);
+  assert.equal(x.dose.pulses, 8); // 23/15 .. 30/15
+  near(x.dose.fluoroTime, 0.5, 1e-12, 'pedal time after the reset');
+  x.pedal('fluoro', false, 2);
+  // a cine run in progress counts as the first run of the new counters
+  x.pedal('cine', true, 3);
+  x.resetCounters(3.2);
+  assert.equal(x.dose.cineRuns, 1);
+  assert.equal(x.dose.cineFrames, 0);
+});
+
+test('the imaging message carries every counter, integers as integers, bad values as 0', () => {
+  assert.deepEqual(IMAGING_KEYS, IMAGING_FIELDS.map((f) => f[0]));
+  const d = new DoseCounter();
+  d.addPulse('fluoro', FULL);
+  d.addPulse('cine', FULL);
+  d.addContrast(12e-6);
+  d.fluoroTime = 0.4;
+  const o = JSON.parse(msg.imaging(5, d.metrics()));
+  assert.deepEqual(Object.keys(o), ['type', 'generation', ...IMAGING_KEYS]);
+  assert.equal(o.type, 'imaging');
+  assert.equal(o.generation, 5);
+  assert.equal(o.fluoro_pulses, 1);
+  assert.equal(o.cine_frames, 1);
+  near(o.contrast_volume_mL, 12, 1e-9, 'contrast [mL]');
+  near(o.dap_proxy_mGy_cm2, d.dap, 1e-9, 'DAP');
+  const bad = JSON.parse(msg.imaging(1, { fluoro_time_s: NaN, fluoro_pulses: 2.6, dap_proxy_mGy_cm2: -1 }));
+  assert.equal(bad.fluoro_time_s, 0);
+  assert.equal(bad.fluoro_pulses, 3);
+  assert.equal(bad.dap_proxy_mGy_cm2, 0);
+  assert.equal(bad.contrast_injections, 0);
+});
+
+test('report rows: one per imaging field, from the metrics given', () => {
+  const rows = imagingReportRows({ fluoro_time_s: 12.34, fluoro_pulses: 185, dap_proxy_mGy_cm2: 1234.4, contrast_volume_mL: 12 });
+  assert.equal(rows.length, IMAGING_FIELDS.length);
+  const get = (label) => rows.find((r) => r[0] === label)?.[1];
+  assert.equal(get('Fluoroscopy time'), '12.3 s');
+  assert.equal(get('Fluoroscopy pulses'), '185');
+  assert.equal(get('Dose-area product (proxy)'), '1234 mGy cm\u00b2');
+  assert.equal(get('Contrast volume'), '12.0 mL');
+  assert.equal(get('Cine frames'), '\u2014'); // not reported
 });

@@ -45,10 +45,11 @@ const metrics = {
   wall_force_limit_N: 0.5, wall_force_exceedances: 2, wall_force_exceedance_time_s: 0.25, peak_wall_force_N: 0.9,
   exceedance_spots: [{ branch_index: 0, arc_length_m: 0.012, position_m: [0, 0, 0], peak_N: 0.9, duration_s: 0.2 }],
   buckling_events: 1, prolapse_events: 0, hand_path_length_m: 0.64, total_rotation_rad: Math.PI,
-  fluoroscopy_time_s: null, contrast_volume_ml: null,
+  fluoro_time_s: 3.5, fluoro_pulses: 53, cine_runs: 0, cine_frames: 0, cine_time_s: 0,
+  dap_proxy_mGy_cm2: 812.5, air_kerma_proxy_mGy: 1.5, contrast_volume_mL: null, contrast_injections: 0,
 };
 
-test('report rows: task, milestones, exceedances with where, page fields', () => {
+test('report rows: task, milestones, exceedances with where; no imaging rows (their own table)', () => {
   const task = { name: 'LSA', target_branch: 'left-subclavian', target_depth: 0.03, tolerance: 0.01, hold_time: 1, time_allowed: 120 };
   const rows = taskReportRows(task, metrics, [branch]);
   const get = (label) => rows.find((r) => r[0] === label)?.[1];
@@ -59,30 +60,33 @@ test('report rows: task, milestones, exceedances with where, page fields', () =>
   assert.equal(get('\u2003where'), 'Left subclavian 12 mm');
   assert.equal(get('Buckling / prolapse'), '1 / 0');
   assert.equal(get('Hand path / rotation'), '640 mm / 180\u00b0');
-  assert.equal(get('Contrast volume'), '\u2014');
+  for (const label of ['Fluoroscopy time', 'Dose proxy (DAP)', 'Contrast volume']) assert.equal(get(label), undefined);
   // without a task: no task rows
   assert.equal(taskReportRows(null, metrics, [branch]).find((r) => r[0] === 'Task'), undefined);
 });
 
 test('page metric sources fill the fluoroscopy and contrast fields, and only those', () => {
-  addMetricsSource(() => ({ fluoroscopy_time_s: 42.5, contrast_volume_ml: 12, procedure_time_s: -1 }));
+  addMetricsSource(() => ({ fluoro_time_s: 42.5, contrast_volume_mL: 12, procedure_time_s: -1 }));
   addMetricsSource(() => { throw new Error('a broken module'); });
   const m = withPageMetrics(metrics);
-  assert.equal(m.fluoroscopy_time_s, 42.5);
-  assert.equal(m.contrast_volume_ml, 12);
+  assert.equal(m.fluoro_time_s, 42.5);
+  assert.equal(m.contrast_volume_mL, 12);
+  assert.equal(m.fluoro_pulses, 53); // not given by the source: the server's value
   assert.equal(m.procedure_time_s, 20);
-  assert.equal(metrics.fluoroscopy_time_s, null);  // the server's object is left alone
+  assert.equal(metrics.fluoro_time_s, 3.5);  // the server's object is left alone
 });
 
 test('downloads: CSV columns as the server writes them, JSON with the lists', () => {
   const csv = metricsCsv(withPageMetrics(metrics), 'say "hi"').trim().split('\n');
   const cols = csv[0].split(',');
-  assert.equal(cols.length, 25);
+  assert.equal(cols.length, 29);
   assert.equal(cols[0], 'scenario');
-  assert.equal(cols[24], 'milestones');
+  assert.equal(cols[28], 'milestones');
+  assert.deepEqual(cols.slice(19, 28), ['fluoro_time_s', 'fluoro_pulses', 'cine_runs', 'cine_frames', 'cine_time_s', 'dap_proxy_mGy_cm2', 'air_kerma_proxy_mGy', 'contrast_volume_mL', 'contrast_injections']);
   assert.ok(csv[1].startsWith('"say ""hi""",20,'));
   assert.ok(csv[1].endsWith(',"a=0.001;left-subclavian="'));
   assert.ok(csv[1].includes(',"succeeded",12.5,13.5,0.5,2,0.25,0.9,1,0,0.64,'));
+  assert.ok(csv[1].includes(',42.5,53,0,0,0,812.5,1.5,12,0,'), csv[1]);
   const j = JSON.parse(metricsJson(metrics, 'x'));
   assert.equal(j.exceedance_spots.length, 1);
   assert.equal(j.tip_events, null);

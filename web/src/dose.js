@@ -99,6 +99,17 @@ export const IMAGING_FIELDS = [
   ['contrast_injections', '', 'Injections', 'number of injections'],
 ];
 
+/** Report rows [label, value, note] of the imaging fields of metrics `m` (the server's, which
+ *  carries what the page reported; IMAGING_FIELDS' order). */
+export function imagingReportRows(m) {
+  return IMAGING_FIELDS.map(([key, unit, label, note]) => {
+    const v = Number(m?.[key]);
+    let text = '\u2014';
+    if (Number.isFinite(v)) text = !unit ? String(Math.round(v)) : `${v.toFixed(key.startsWith('dap') ? 0 : 1)} ${unit}`;
+    return [label, text, note];
+  });
+}
+
 /**
  * The pedals and the pulse schedule. Pressing a pedal fires a pulse at once and then one every
  * 1/rate s while it is held; releasing it stops the pulses (the monitor holds the last image).
@@ -118,6 +129,16 @@ export class XrayControl {
     this.since = 0; // [s] accounting of the pedal time up to here
     this.pending = 0; // pulses fired since the last advance() by a pedal change
     this.field = { diameter: D_REF, iris: 1, shutter: 1 }; // the field of the latest advance()
+  }
+
+  /** Starts the counters again at time t (a new scene: reset or another scenario): what was
+   *  exposed up to t is accounted and then forgotten; a pedal still held goes on exposing, and a
+   *  cine run in progress counts as the first of the new counters. */
+  resetCounters(t) {
+    // (the pulses stay pending for the monitor: the next advance() still draws them)
+    this.pending = this.advance(t);
+    this.dose.reset();
+    if (this.cineDown) this.dose.cineRuns = 1;
   }
 
   setRate(r) {

@@ -7,9 +7,11 @@
 import * as THREE from 'three';
 
 import { ContrastTransport, opacity } from './contrast.js';
-import { CINE_RATE, D_OVERVIEW, DoseCounter, IMAGING_FIELDS, XrayControl } from './dose.js';
+import { CINE_RATE, D_OVERVIEW, DoseCounter, XrayControl, imagingReportRows } from './dose.js';
 import { MM, branchPoints } from './geometry.js';
 import { carmAxes, craLabel, laoLabel } from './patient.js';
+import { msg } from './protocol.js';
+import { addMetricsSource } from './task.js';
 
 const CINE_MAX_FRAMES = 90; // frames kept of a run (the count goes on)
 const CINE_WIDTH = 360; // [px] width of the kept frames
@@ -156,6 +158,13 @@ export class Fluoro {
     const key = `${scene.generation}|${scene.scenario}`;
     if (key === this.sceneKey) return;
     this.sceneKey = key;
+    this.generation = scene.generation;
+    // a new scene (reset, another scenario) is a new session: its metrics start at zero on the
+    // server, and so do the dose and contrast counters and the cine runs
+    if (this.hadScene) this.xray.resetCounters(performance.now() / 1000);
+    this.hadScene = true;
+    this.runs = [];
+    this.review = null;
     this.branches = scene.branches.map((b) => ({ pts: branchPoints(b), r: b.radius.map((x) => x * MM) }));
     const box = new THREE.Box3();
     for (const b of this.branches) for (const p of b.pts) box.expandByPoint(p);
@@ -338,7 +347,8 @@ export class Fluoro {
         const next = `${Math.round(20 * a)}|${Math.round(width / 1.5)}`;
         if (next !== key) {
           flush();
-          ctx.strokeStyle = `rgba(22,24,27,${(0.9 * a).toFixed(3)})`;
+          // the lumen transmits 1 - a of the beam: the image goes towards the iodine's black
+          ctx.strokeStyle = `rgba(12,13,15,${a.toFixed(3)})`;
           ctx.lineWidth = width;
           ctx.beginPath();
           ctx.moveTo(x0, y0);
@@ -352,8 +362,8 @@ export class Fluoro {
     }
   }
 
-  // the DSA roadmap: the peak opacification of the contrast frames, drawn white over the live
-  // image (subtracted: background and bones removed), cached until it changes
+  // the DSA roadmap: the peak opacification of the contrast frames, drawn white on the live
+  // image under its contrast (subtracted: background and bones removed), cached until it changes
   captureRoadmap() {
     let changed = false;
     const fresh = !this.dsa || this.dsa.lao !== this.lao || this.dsa.cra !== this.cra || this.dsa.fov !== this.fov;
@@ -477,16 +487,18 @@ export class Fluoro {
     ctx.fillRect(0, 0, w, h);
     ctx.drawImage(this.layers.tissue, 0, 0);
     // contrast where the bolus is now; its frames feed the DSA roadmap
-    if (this.contrast && this.contrast.active(t)) {
+    const flowing = this.contrast && this.contrast.active(t);
+    if (flowing) {
       this.contrast.segmentConcentrations(t, this.conc);
-      this.drawContrast(ctx, project);
       this.captureRoadmap();
     }
+    // the roadmap (white, subtracted) under the live image: live contrast stays dark on it
     const showRoadmap = this.roadmap && this.roadmapReady;
     if (showRoadmap) {
       if (!this.dsaLayer) this.buildRoadmap(project);
       ctx.drawImage(this.dsaLayer, 0, 0);
     }
+    if (flowing) this.drawContrast(ctx, project);
 
     // the instrument: radiopaque, darkest at the tip marker
     const s = this.state;
@@ -575,8 +587,23 @@ export class Fluoro {
  * and rate from the inputs), collimation, field size and the roadmap; keeps the X-ray & contrast
  * readouts, the monitor's status and the report's imaging table up to date.
  */
-export function setupFluoroControls(fluoro) {
+export function setupFluoroControls(fluoro, send = () => false) {
   const $ = (id) => document.getElementById(id);
+  // the counters go into the session metrics: the page's values between two reports, and a
+  // report to the server whenever they changed (at most 4 a second, and every 2 s regardless)
+  addMetricsSource(() => fluoro.dose.metrics());
+  let sent = '';
+  let sentAt = -Infinity;
+  const report = (force = false) => {
+    if (!Number.isInteger(fluoro.generation)) return false;
+    fluoro.xray.accountTime(nowS()); // the pedal time up to now (pulses: at the next frame)
+    const text = msg.imaging(fluoro.generation, fluoro.dose.metrics());
+    if (!force && text === sent && nowS() - sentAt < 2) return false;
+    if (!send(text)) return false;
+    sent = text;
+    sentAt = nowS();
+    return true;
+  };
   const nowS = () => performance.now() / 1000;
   const pedal = (which, down) => {
     if ((which === 'cine' ? fluoro.xray.cineDown : fluoro.xray.fluoroDown) === down) return;
@@ -680,17 +707,20 @@ export function setupFluoroControls(fluoro) {
     $('x-kerma').textContent = `${num(m.air_kerma_proxy_mGy, 1)} mGy`;
   }
   fluoro.onchange = update;
-  setInterval(update, 250);
+  setInterval(() => {
+    update();
+    report();
+  }, 250);
 
-  /** Fills the report's imaging table (called when the report is shown). */
   return {
     update,
-    fillReport() {
-      const m = fluoro.dose.metrics();
-      $('report-imaging').replaceChildren(...IMAGING_FIELDS.map(([key, unit, label, note]) => {
+    /** Sends the counters to the server now (before Stop, so that its metrics are final). */
+    report: () => report(true),
+    /** Fills the report's imaging table from the session metrics `m` (called when the report
+     *  is shown); the page's own counters without them. */
+    fillReport(m = fluoro.dose.metrics()) {
+      $('report-imaging').replaceChildren(...imagingReportRows(m).map(([label, text, note]) => {
         const tr = document.createElement('tr');
-        const v = m[key];
-        const text = !unit ? String(v) : `${num(v, key.startsWith('dap') ? 0 : 1)}${unit ? ` ${unit}` : ''}`;
         for (const [t, c] of [[label, 'r-k'], [text, 'r-v'], [note, 'r-note']]) {
           const td = document.createElement('td');
           td.className = c;

@@ -61,7 +61,7 @@ function timed(name, f) {
 
 const view3d = new Scene3D($('canvas3d'));
 const fluoro = new Fluoro($('fluoro-canvas'), $('fluoro-host'));
-const fluoroControls = setupFluoroControls(fluoro); // pedals, contrast, collimation, dose
+const fluoroControls = setupFluoroControls(fluoro, send); // pedals, contrast, collimation, dose
 const plots = new Plots($('plot-components'), $('plot-resultant'));
 const taskPanel = new TaskPanel($('card-force'));
 buildWeights();
@@ -321,7 +321,7 @@ function showReport() {
   }));
   const name = app.scene?.scenario ?? 'session';
   $('report-sub').textContent = `Scenario ${name} \u00b7 ${new Date().toLocaleString()}`;
-  fluoroControls.fillReport();
+  fluoroControls.fillReport(app.metrics);
   $('report').hidden = false;
   updateButtons();
 }
@@ -346,6 +346,7 @@ $('btn-start').onclick = () => send(msg.command('start'));
 $('btn-pause').onclick = () => send(msg.command('pause'));
 $('btn-reset').onclick = () => send(msg.command('reset'));
 $('btn-stop').onclick = () => {
+  fluoroControls.report(); // the final X-ray and contrast totals into the session metrics
   app.stopRequested = send(msg.command('stop'));
 };
 $('scenario').onchange = (e) => send(msg.scenario(e.target.value));

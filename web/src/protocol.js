@@ -65,7 +65,25 @@ export const msg = {
   command: (type) => JSON.stringify({ type }),
   scenario: (name) => JSON.stringify({ type: 'scenario', name }),
   keys: (k) => JSON.stringify({ type: 'keys', push: k.push, pull: k.pull, ccw: k.ccw, cw: k.cw }),
+  /** The X-ray and contrast totals (`DoseCounter.metrics()`, IMAGING_KEYS) for the scene of
+   *  `generation`; non-finite or negative values are sent as 0 (the server refuses them). */
+  imaging: (generation, m) => {
+    const o = { type: 'imaging', generation };
+    for (const k of IMAGING_KEYS) {
+      const v = Number(m?.[k]);
+      o[k] = Number.isFinite(v) && v > 0 ? (IMAGING_COUNTS.has(k) ? Math.round(v) : v) : 0;
+    }
+    return JSON.stringify(o);
+  },
 };
+
+/** The imaging fields the page measures and the server keeps (dose.js IMAGING_FIELDS), in the
+ *  order of the downloads' columns; those in IMAGING_COUNTS are integers. */
+export const IMAGING_KEYS = [
+  'fluoro_time_s', 'fluoro_pulses', 'cine_runs', 'cine_frames', 'cine_time_s',
+  'dap_proxy_mGy_cm2', 'air_kerma_proxy_mGy', 'contrast_volume_mL', 'contrast_injections',
+];
+const IMAGING_COUNTS = new Set(['fluoro_pulses', 'cine_runs', 'cine_frames', 'contrast_injections']);
 
 /** Metrics as the downloadable JSON and CSV (same fields and CSV columns as GET
  *  /api/metrics[.csv]; the page's own fields filled in). The JSON also holds the lists
@@ -75,8 +93,7 @@ export const METRIC_FIELDS = [
   'time_above_threshold_s', 'wall_contacts', 'excessive_deformation_events', 'task_state',
   'time_to_target_s', 'task_completed_s', 'wall_force_limit_N', 'wall_force_exceedances',
   'wall_force_exceedance_time_s', 'peak_wall_force_N', 'buckling_events', 'prolapse_events',
-  'hand_path_length_m', 'total_rotation_rad', 'fluoroscopy_time_s', 'fluoroscopy_pulses',
-  'cine_frames', 'dose_area_product_proxy', 'contrast_volume_ml', 'milestones',
+  'hand_path_length_m', 'total_rotation_rad', ...IMAGING_KEYS, 'milestones',
 ];
 const METRIC_LISTS = ['exceedance_spots', 'tip_events'];
 

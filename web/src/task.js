@@ -3,11 +3,12 @@
 // logic runs in the engine (src/runtime/task.cpp); this module only shows what the metrics
 // message says. Pure helpers are exported for tests without a browser.
 import { clock, fmt, prettyName } from './format.js';
+import { IMAGING_KEYS } from './protocol.js';
 
-/** Metrics the page itself measures (fluoroscopy and contrast modules): null from the server. */
-export const PAGE_METRIC_FIELDS = [
-  'fluoroscopy_time_s', 'fluoroscopy_pulses', 'cine_frames', 'dose_area_product_proxy', 'contrast_volume_ml',
-];
+/** Metrics the page itself measures (the X-ray and contrast modules). The page reports them to
+ *  the server (the "imaging" message), which carries them in its metrics; the page's own values
+ *  fill them in between two reports. */
+export const PAGE_METRIC_FIELDS = IMAGING_KEYS;
 
 const sources = [];
 /** A page module registers a function returning some of PAGE_METRIC_FIELDS (numbers); they are
@@ -83,7 +84,7 @@ export function targetMarker(task, branches) {
 
 const branchName = (branches, i) => (branches?.[i] ? prettyName(branches[i].name) : i >= 0 ? `branch ${i}` : '\u2014');
 
-/** Report rows [label, value, note] for the task and the procedure metrics. */
+/** Report rows [label, value, note] for the task and the procedure metrics (not the imaging). */
 export function taskReportRows(task, m, branches) {
   const rows = [];
   const sec = (v, d = 1) => (Number.isFinite(v) ? `${fmt(v, d)} s` : '\u2014');
@@ -105,9 +106,7 @@ export function taskReportRows(task, m, branches) {
   }
   rows.push(['Buckling / prolapse', `${m.buckling_events ?? 0} / ${m.prolapse_events ?? 0}`, 'tip stalled or fell back while pushing']);
   rows.push(['Hand path / rotation', `${fmt(m.hand_path_length_m * 1000, 0)} mm / ${fmt((m.total_rotation_rad * 180) / Math.PI, 0)}\u00b0`, 'insertion and rotation travelled at the hand']);
-  rows.push(['Fluoroscopy time', sec(m.fluoroscopy_time_s), Number.isFinite(m.fluoroscopy_pulses) ? `${m.fluoroscopy_pulses} pulses, ${m.cine_frames ?? 0} cine frames` : 'X-ray on']);
-  rows.push(['Dose proxy (DAP)', fmt(m.dose_area_product_proxy, 2), 'dose-area-product proxy, not a dose']);
-  rows.push(['Contrast volume', Number.isFinite(m.contrast_volume_ml) ? `${fmt(m.contrast_volume_ml, 1)} ml` : '\u2014', 'contrast injected']);
+  // the X-ray and contrast fields have their own table (fluoro.js imagingReportRows)
   return rows;
 }
 
