@@ -144,3 +144,14 @@ test('report rows: one per imaging field, from the metrics given', () => {
   assert.equal(get('Contrast volume'), '12.0 mL');
   assert.equal(get('Cine frames'), '\u2014'); // not reported
 });
+
+test('sync counts pulses and time together and leaves the image to the next advance', () => {
+  const x = new XrayControl();
+  x.pedal('fluoro', true, 0);
+  assert.equal(x.advance(0, FULL), 1);
+  x.sync(0.5); // a report between two frames: pulses at 1/15 .. 7/15
+  assert.equal(x.dose.pulses, 8);
+  near(x.dose.fluoroTime, 0.5, 1e-12, 'pedal time at the sync');
+  assert.ok(x.advance(0.51, FULL) >= 7, 'the next frame still draws the synced pulses');
+  assert.equal(x.dose.pulses, 8); // none counted twice
+});

@@ -5,7 +5,9 @@
 // as operated: no image before the pedal, pulses at the pulse rate while it is held, a frozen
 // image (last-image hold) after it is released; an injection at the catheter tip opacifies the
 // downstream branch within the plug-flow transit time computed here from the scene's flow and
-// geometry, and enables the DSA roadmap; a cine run; the dose and contrast readouts count them.
+// geometry, darkens it on the image within that time and clears after the bolus, and enables the
+// DSA roadmap; a cine run; the dose and contrast readouts count them, and the server's metrics,
+// the page's downloads and the session's final report carry the same numbers.
 // A task set on the command line is completed by that push and shown, the metrics
 // count the push and a turn of the handle, the force plot receives points, and Stop shows the
 // session report with the task and the downloads hold the new fields.
@@ -254,14 +256,6 @@ try {
     for (let i = 0; i < d.length; ++i) h = Math.imul(h ^ d[i], 16777619);
     return h >>> 0;
   });
-  const canvasLuminance = (p) => page.evaluate(({ x, y }) => {
-    const c = document.getElementById('fluoro-canvas');
-    const k = c.width / c.clientWidth;
-    const d = c.getContext('2d').getImageData(Math.round(k * x) - 2, Math.round(k * y) - 2, 5, 5).data;
-    let sum = 0;
-    for (let i = 0; i < d.length; i += 4) sum += 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
-    return sum / 25;
-  }, p);
   const x0 = await xray();
   check(x0.images === 0 && !x0.beamOn && (await page.locator('#xray-status').textContent()) === 'NO IMAGE', `no X-ray image before the pedal (${x0.images} images)`);
   check(x0.roadmapReady === false && (await page.locator('#roadmap').isDisabled()), 'the roadmap is unavailable before contrast');
@@ -381,18 +375,36 @@ try {
   await page.locator('#inj-volume').fill('12');
   await page.locator('#inj-rate').fill('3');
   await page.locator('body').click({ position: { x: 5, y: 880 } });
+  // a probe in the internal iliac: every X-ray image made from here on records the mean
+  // luminance of a 5 x 5 px box there, with the image's page time (test-side wrapper of render)
+  const probeU = 0.35;
+  const probe = await page.evaluate(({ b, u }) => {
+    const f = window.__af.fluoroView;
+    const p = f.projectBranch(b, u);
+    const render = f.render.bind(f);
+    f.probeLog = [];
+    f.darkestImage = null;
+    let darkest = Infinity;
+    f.render = (t) => {
+      render(t);
+      const k = f.canvas.width / f.canvas.clientWidth;
+      const d = f.ctx.getImageData(Math.round(k * p.x) - 2, Math.round(k * p.y) - 2, 5, 5).data;
+      let sum = 0;
+      for (let i = 0; i < d.length; i += 4) sum += 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
+      const lum = sum / 25;
+      f.probeLog.push([t, lum]);
+      // a copy of the darkest image at the probe (a screenshot comes too late on a loaded machine)
+      if (lum < darkest - 2 && lum < f.probeLog[0][1] - 15) {
+        darkest = lum;
+        f.darkestImage = f.canvas.toDataURL('image/png');
+      }
+    };
+    return p;
+  }, { b: iInternal, u: probeU });
   await page.keyboard.down('f');
-  await sleep(600);
-  const probe = await page.evaluate((b) => window.__af.fluoroView.projectBranch(b, 0.35), iInternal);
-  const lumBefore = await canvasLuminance(probe);
+  await sleep(800);
   await page.keyboard.press('i');
   await page.waitForFunction((b) => window.__af.xray.opacifiedAt[b] !== null, iInternal, { timeout: 20000 }).catch(() => {});
-  // the darkest of the next 1.6 s of images (the bolus lasts 4 s; its front is spread)
-  let lumAfter = Infinity;
-  for (let i = 0; i < 8; ++i) {
-    await sleep(200);
-    lumAfter = Math.min(lumAfter, await canvasLuminance(probe));
-  }
   const xc = await xray();
   const inj = xc.injections[0];
   check(inj && inj.branch === iCommon, `the injection starts at the tip (branch ${inj?.branch}, ${((inj?.arc ?? NaN) * 1000).toFixed(1)} mm, ${inj ? (100 * inj.c0).toFixed(0) : '?'} % contrast)`);
@@ -401,14 +413,52 @@ try {
     const T = plugTransit(branches[iCommon], 0, inj.arc);
     const seen = xc.opacifiedAt[iInternal];
     const dt = seen === null ? Infinity : seen - inj.t;
+    // the images the page made (a loaded page makes fewer than the pulses): the one before the
+    // first opacified image must have come before the predicted arrival's upper bound, so that
+    // no image after it missed the contrast
+    const times = (await page.evaluate(() => window.__af.fluoroView.probeLog)).map(([t]) => t - inj.t);
+    const prev = Math.max(0, ...times.filter((t) => t < dt - 1e-9));
     // lower bound: the bolus' front is spread by 10 % of the transit time; upper: 5 % + 2 pulses
     // (15 p/s) + 0.25 s for the page's frames on a loaded machine
-    check(dt >= 0.8 * T && dt <= 1.05 * T + 2 / 15 + 0.25, `internal iliac opacified ${dt.toFixed(3)} s after the injection; plug flow predicts ${T.toFixed(3)} s (window ${(0.8 * T).toFixed(3)}..${(1.05 * T + 2 / 15 + 0.25).toFixed(3)} s)`);
+    check(dt >= 0.8 * T && prev <= 1.05 * T + 2 / 15 + 0.25, `internal iliac opacified in the image made ${dt.toFixed(3)} s after the injection (the one before: ${prev.toFixed(3)} s); plug flow predicts ${T.toFixed(3)} s (window ${(0.8 * T).toFixed(3)}..${(1.05 * T + 2 / 15 + 0.25).toFixed(3)} s)`);
+
+    // on the image: the probe darkens when the bolus reaches it and clears after its tail.
+    // Transit to the probe: to the internal iliac's start, then along it to the probe's point
+    const bi = branches[iInternal];
+    const n = bi.points.length / 3;
+    const iProbe = Math.min(n - 1, Math.round(probeU * (n - 1)));
+    let sProbe = 0;
+    for (let i = 1; i <= iProbe; ++i) sProbe += Math.hypot(bi.points[3 * i] - bi.points[3 * i - 3], bi.points[3 * i + 1] - bi.points[3 * i - 2], bi.points[3 * i + 2] - bi.points[3 * i - 1]);
+    check(bi.flow_direction === 1, 'the internal iliac flows in its point order (away from the split)');
+    const Tp = T + plugTransit(bi, 0, sProbe);
+    // hold the pedal until the tail has passed the probe (bolus length + transit + its spread)
+    const tEnd = inj.t + inj.duration + 1.5 * Tp + 0.8;
+    for (let i = 0; i < 200 && (await page.evaluate(() => window.__af.xray.lastImageAt)) < tEnd; ++i) await sleep(250);
+    const log = await page.evaluate(() => window.__af.fluoroView.probeLog);
+    const dark = await page.evaluate(() => window.__af.fluoroView.darkestImage);
+    if (dark) fs.writeFileSync(path.join(out, 'fluoro-contrast.png'), Buffer.from(dark.split(',')[1], 'base64'));
+    const pre = log.filter(([t]) => t < inj.t);
+    const base = pre.reduce((a, [, l]) => a + l, 0) / Math.max(1, pre.length);
+    const noise = Math.max(0, ...pre.map(([, l]) => Math.abs(l - base)));
+    // DARK: 20 grey levels (the 5 x 5 box's noise is a few levels; the images before the
+    // injection are checked to vary by less than half of it). Dark exactly when the flow says:
+    // no image before 0.8 Tp (the front is spread by 0.1 Tp), every image from 1.2 Tp + a pulse
+    // (the front's 98 % point) to the start of the tail (bolus length + 0.6 Tp)
+    const DARK = 20;
+    const tau = log.filter(([t]) => t >= inj.t).map(([t, l]) => [t - inj.t, l]);
+    const early = tau.filter(([t]) => t < 0.8 * Tp);
+    const plateau = tau.filter(([t]) => t >= 1.2 * Tp + 1 / 15 && t <= inj.duration + 0.6 * Tp);
+    const first = tau.find(([, l]) => l < base - DARK);
+    const darkest = Math.min(...tau.map(([, l]) => l));
+    check(pre.length >= 3 && noise < DARK / 2 && early.every(([, l]) => l >= base - DARK) && plateau.length >= 1 && plateau.every(([, l]) => l < base - DARK),
+      `the internal iliac darkens on the image when the flow predicts: luminance ${base.toFixed(0)} (+-${noise.toFixed(1)}) before, darkest ${darkest.toFixed(0)} at ${probe.x.toFixed(0)},${probe.y.toFixed(0)}; first ${DARK} levels darker ${first ? first[0].toFixed(3) : '-'} s after the injection; plug flow predicts ${Tp.toFixed(3)} s to the probe: ${early.length} images before ${(0.8 * Tp).toFixed(3)} s not dark, ${plateau.filter(([, l]) => l < base - DARK).length} of ${plateau.length} from ${(1.2 * Tp + 1 / 15).toFixed(3)} to ${(inj.duration + 0.6 * Tp).toFixed(3)} s dark (${log.length} images)`);
+    // washed out: the images after the tail has passed (bolus + 1.3 transit times, its spread
+    // included) are no longer dark: within 8 levels of the image before (the white roadmap may
+    // make it lighter)
+    const late = log.filter(([t]) => t > inj.t + inj.duration + 1.3 * Tp + 0.3);
+    const lateMin = Math.min(...late.map(([, l]) => l));
+    check(late.length >= 2 && lateMin > base - 8, `the contrast washes out: ${late.length} images after the tail have luminance >= ${lateMin.toFixed(0)} (before: ${base.toFixed(0)})`);
   }
-  // not a check yet: on the image the opacified iliac darkens by only a few grey levels (124 -> 121
-  // measured), which noise can match; docs/training-view.md lists the contrast rendering as open
-  console.log(`info the internal iliac on the image: luminance ${lumBefore.toFixed(0)} -> ${lumAfter.toFixed(0)} at ${probe.x.toFixed(0)},${probe.y.toFixed(0)}`);
-  await sleep(1500);
   await page.keyboard.up('f');
   await sleep(300);
   const xr = await xray();
@@ -424,24 +474,67 @@ try {
   check(xcine.metrics.dap_proxy_mGy_cm2 > 0 && xcine.metrics.air_kerma_proxy_mGy > 0, `dose proxy: DAP ${xcine.metrics.dap_proxy_mGy_cm2.toFixed(0)} mGy cm2, kerma ${xcine.metrics.air_kerma_proxy_mGy.toFixed(2)} mGy`);
   await page.screenshot({ path: path.join(out, 'page-contrast.png') });
 
+  // the imaging numbers reach the server: once the page has reported them (every 2 s at the
+  // latest), GET /api/metrics and /api/metrics.csv carry what the X-ray & contrast card shows
+  const IMAGING = ['fluoro_time_s', 'fluoro_pulses', 'cine_runs', 'cine_frames', 'cine_time_s', 'dap_proxy_mGy_cm2', 'air_kerma_proxy_mGy', 'contrast_volume_mL', 'contrast_injections'];
+  const same = (a, b) => Number.isFinite(a) && Number.isFinite(b) && Math.abs(a - b) <= 1e-9 * Math.max(1, Math.abs(b));
+  const sameImaging = (got, want) => IMAGING.every((k) => same(Number(got?.[k]), want[k]));
+  const shown = async () => ({
+    time: await page.locator('#x-fluoro-time').textContent(),
+    pulses: await page.locator('#x-pulses').textContent(),
+    cine: await page.locator('#x-cine').textContent(),
+    contrast: await page.locator('#x-contrast').textContent(),
+    dap: await page.locator('#x-dap').textContent(),
+  });
+  // the card's formatting (fluoro.js) applied to a metrics object
+  const asShown = (m) => ({
+    time: `${m.fluoro_time_s.toFixed(1)} s`, pulses: String(m.fluoro_pulses), cine: `${m.cine_runs} runs \u00b7 ${m.cine_frames} fr`,
+    contrast: `${m.contrast_volume_mL.toFixed(0)} mL`, dap: `${m.dap_proxy_mGy_cm2.toFixed(0)} mGy\u00b7cm\u00b2`,
+  });
+  const pageImaging = (await xray()).metrics;
+  let served = null;
+  for (let i = 0; i < 40; ++i) {
+    served = await (await fetch(`${base}api/metrics`)).json();
+    if (sameImaging(served, pageImaging)) break;
+    await sleep(250);
+  }
+  const card = await shown();
+  check(sameImaging(served, pageImaging) && JSON.stringify(asShown(served)) === JSON.stringify(card),
+    `GET /api/metrics has the page's imaging numbers: ${IMAGING.map((k) => `${k} ${served?.[k]}`).join(', ')}; the card shows ${Object.values(card).join(' / ')}`);
+  const [servedHead, servedRow] = (await (await fetch(`${base}api/metrics.csv`)).text()).trim().split('\n');
+  const servedCsv = Object.fromEntries(servedHead.split(',').map((k, i) => [k, servedRow.split(',')[i]]));
+  check(sameImaging(servedCsv, pageImaging), `GET /api/metrics.csv has them too (${IMAGING.map((k) => servedCsv[k]).join(',')})`);
+
   // stop: the report with its metrics
   await page.locator('#btn-stop').click();
   await page.locator('#report').waitFor({ state: 'visible', timeout: 20000 });
   const rows = await page.locator('#report-table tr').allTextContents();
-  const wantRows = hasRun ? 17 : 7;  // the task's rows: task, time to target, 1 milestone
+  const wantRows = hasRun ? 14 : 7;  // 7 + the task's (task, time to target, 1 milestone) + 4 procedure rows
   check(rows.length >= wantRows && rows[0].startsWith('Procedure time') && (!hasRun || rows.some((r) => r.startsWith('Task') && r.includes('completed'))), `report shows ${rows.length} metrics: ${rows.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
   const imaging = await page.locator('#report-imaging tr').allTextContents();
-  check(imaging.length === 9 && imaging[0].startsWith('Fluoroscopy time'), `report shows ${imaging.length} imaging rows: ${imaging.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
+  const finalImaging = (await xray()).metrics;
+  check(imaging.length === 9 && imaging[0].startsWith('Fluoroscopy time') && imaging.some((r) => r.startsWith(`Fluoroscopy pulses${finalImaging.fluoro_pulses}`)),
+    `report shows ${imaging.length} imaging rows: ${imaging.map((r) => r.replace(/\s+/g, ' ')).join(' | ')}`);
+  // one set of imaging numbers: not repeated in the main table, none of its rows empty
+  check(!rows.some((r) => /^(Fluoroscopy|Dose proxy|Contrast volume)/.test(r)), 'the report\'s main table repeats no imaging row (they are in the X-ray table)');
   await page.screenshot({ path: path.join(out, 'page-report.png') });
   const [download] = await Promise.all([page.waitForEvent('download'), page.locator('#dl-json').click()]);
   const metrics = JSON.parse(fs.readFileSync(await download.path(), 'utf8'));
   check(metrics.procedure_time_s > 0 && metrics.tip_path_length_m > 0.005, `downloaded metrics JSON: procedure ${metrics.procedure_time_s} s, path ${metrics.tip_path_length_m} m`);
   if (hasRun) {
-    check(metrics.task_state === 'succeeded' && Array.isArray(metrics.milestones) && 'contrast_volume_ml' in metrics && Array.isArray(metrics.exceedance_spots), `downloaded JSON has the task (${metrics.task_state}), milestones, exceedance spots and the fluoroscopy/contrast fields`);
+    check(metrics.task_state === 'succeeded' && Array.isArray(metrics.milestones) && Array.isArray(metrics.exceedance_spots), `downloaded JSON has the task (${metrics.task_state}), milestones, exceedance spots`);
     const [csvDl] = await Promise.all([page.waitForEvent('download'), page.locator('#dl-csv').click()]);
     const [head, row] = fs.readFileSync(await csvDl.path(), 'utf8').trim().split('\n');
     const cols = head.split(',');
-    check(cols.length === 25 && cols.includes('wall_force_exceedances') && row.includes('"succeeded"'), `downloaded CSV: ${cols.length} columns, task succeeded`);
+    check(cols.length === 29 && cols.includes('wall_force_exceedances') && row.includes('"succeeded"'), `downloaded CSV: ${cols.length} columns, task succeeded`);
+    const csvObj = Object.fromEntries(cols.map((k, i) => [k, row.split(',')[i]]));
+    check(sameImaging(metrics, finalImaging) && sameImaging(csvObj, finalImaging) && sameImaging(served, finalImaging),
+      `the downloaded JSON and CSV carry the imaging numbers the page showed and the server served (${IMAGING.map((k) => `${k} ${metrics[k]}`).join(', ')})`);
+    // and the session's own report at exit (`angioforce run`'s metrics line) has them
+    for (let i = 0; i < 100 && !/metrics: .*fluoroscopy/.test(serverLog); ++i) await sleep(100);
+    const line = serverLog.split('\n').find((l) => l.includes('metrics: ')) ?? '';
+    check(line.includes(`(${finalImaging.fluoro_pulses} pulses), cine ${finalImaging.cine_frames} frames`) && line.includes(`contrast ${finalImaging.contrast_volume_mL.toFixed(1)} mL`),
+      `the session's final metrics line: ${line.slice(line.indexOf('fluoroscopy')).trim()}`);
   }
 
   check(external.length === 0, `nothing loaded from outside the server${external.length ? `: ${external.join(', ')}` : ''}`);

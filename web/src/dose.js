@@ -141,6 +141,14 @@ export class XrayControl {
     if (this.cineDown) this.dose.cineRuns = 1;
   }
 
+  /** Counts the pulses and the pedal time up to time t without taking the pulses from the
+   *  monitor (the next advance() still reports them), so that a report between two animation
+   *  frames has pulses and time of the same moment. */
+  sync(t) {
+    this.pending += this.fire(t);
+    this.accountTime(t);
+  }
+
   setRate(r) {
     if (PULSE_RATES.includes(r)) this.rate = r;
   }

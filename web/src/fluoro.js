@@ -596,7 +596,7 @@ export function setupFluoroControls(fluoro, send = () => false) {
   let sentAt = -Infinity;
   const report = (force = false) => {
     if (!Number.isInteger(fluoro.generation)) return false;
-    fluoro.xray.accountTime(nowS()); // the pedal time up to now (pulses: at the next frame)
+    fluoro.xray.sync(nowS()); // pulses and pedal time up to now (the monitor draws them next)
     const text = msg.imaging(fluoro.generation, fluoro.dose.metrics());
     if (!force && text === sent && nowS() - sentAt < 2) return false;
     if (!send(text)) return false;
