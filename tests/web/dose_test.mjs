@@ -154,4 +154,11 @@ test('sync counts pulses and time together and leaves the image to the next adva
   near(x.dose.fluoroTime, 0.5, 1e-12, 'pedal time at the sync');
   assert.ok(x.advance(0.51, FULL) >= 7, 'the next frame still draws the synced pulses');
   assert.equal(x.dose.pulses, 8); // none counted twice
+  // a frame stamped before the last sync (animation frames carry their start time) takes
+  // nothing back and counts nothing twice
+  x.sync(1.0);
+  x.advance(0.9, FULL);
+  x.advance(1.0, FULL);
+  near(x.dose.fluoroTime, 1.0, 1e-12, 'pedal time after an older frame');
+  assert.equal(x.dose.pulses, 16);
 });

@@ -178,7 +178,9 @@ export class XrayControl {
   }
 
   accountTime(t) {
-    const dt = Math.max(0, t - this.since);
+    // never backwards: an animation frame's time can be older than a sync() made before it
+    if (!(t > this.since)) return;
+    const dt = t - this.since;
     if (this.kind === 'cine') this.dose.cineTime += dt;
     else if (this.kind === 'fluoro') this.dose.fluoroTime += dt;
     this.since = t;
