@@ -363,9 +363,19 @@ try {
   check(iCommon >= 0 && iInternal >= 0 && branches[iCommon].flow_rate > 0 && branches[iCommon].flow_direction === -1, 'the scene sends the branches\' flow (right common iliac flowing toward the legs)');
   await page.keyboard.down('ArrowUp');
   let st = await engineState();
+  let lastInsertion = st.insertion;
   for (let i = 0; i < 120 && !(st.tip_branch_index === iCommon && st.tip_arc_length > 0.045); ++i) {
     await sleep(250);
     st = await engineState();
+    // a loaded page can be dropped as a slow client, which releases its keys: press again
+    if (i % 8 === 7) {
+      if (!(st.insertion > lastInsertion + 1e-4)) {
+        await page.keyboard.up('ArrowUp');
+        await page.locator('body').click({ position: { x: 5, y: 880 } });
+        await page.keyboard.down('ArrowUp');
+      }
+      lastInsertion = st.insertion;
+    }
   }
   await page.keyboard.up('ArrowUp');
   await sleep(400);
