@@ -541,7 +541,8 @@ try {
     check(sameImaging(metrics, finalImaging) && sameImaging(csvObj, finalImaging) && sameImaging(served, finalImaging),
       `the downloaded JSON and CSV carry the imaging numbers the page showed and the server served (${IMAGING.map((k) => `${k} ${metrics[k]}`).join(', ')})`);
     // and the session's own report at exit (`angioforce run`'s metrics line) has them
-    for (let i = 0; i < 100 && !/metrics: .*fluoroscopy/.test(serverLog); ++i) await sleep(100);
+    // (it is printed once the session and the server have shut down: seconds on a loaded machine)
+    for (let i = 0; i < 600 && !/metrics: .*fluoroscopy/.test(serverLog); ++i) await sleep(100);
     const line = serverLog.split('\n').find((l) => l.includes('metrics: ')) ?? '';
     check(line.includes(`(${finalImaging.fluoro_pulses} pulses), cine ${finalImaging.cine_frames} frames`) && line.includes(`contrast ${finalImaging.contrast_volume_mL.toFixed(1)} mL`),
       `the session's final metrics line: ${line.slice(line.indexOf('fluoroscopy')).trim()}`);
