@@ -418,7 +418,8 @@ try {
   const xc = await xray();
   const inj = xc.injections[0];
   check(inj && inj.branch === iCommon, `the injection starts at the tip (branch ${inj?.branch}, ${((inj?.arc ?? NaN) * 1000).toFixed(1)} mm, ${inj ? (100 * inj.c0).toFixed(0) : '?'} % contrast)`);
-  if (inj) {
+  // the predictions below hold for an injection in the common iliac only (checked just above)
+  if (inj && inj.branch === iCommon) {
     // the plug-flow prediction: the lumen volume from the tip to the branch's start over the flow
     const T = plugTransit(branches[iCommon], 0, inj.arc);
     const seen = xc.opacifiedAt[iInternal];
