@@ -199,6 +199,7 @@ function plugTransit(branch, s0, s1) {
 
 let context;
 let exitCode = 1;
+let finalForLog = null; // the imaging numbers the page showed at Stop
 try {
   await waitForServer();
   const userDataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'af-e2e-chromium-'));
@@ -541,12 +542,7 @@ try {
     const csvObj = Object.fromEntries(cols.map((k, i) => [k, row.split(',')[i]]));
     check(sameImaging(metrics, finalImaging) && sameImaging(csvObj, finalImaging) && sameImaging(served, finalImaging),
       `the downloaded JSON and CSV carry the imaging numbers the page showed and the server served (${IMAGING.map((k) => `${k} ${metrics[k]}`).join(', ')})`);
-    // and the session's own report at exit (`angioforce run`'s metrics line) has them
-    // (it is printed once the session and the server have shut down: seconds on a loaded machine)
-    for (let i = 0; i < 600 && !/metrics: .*fluoroscopy/.test(serverLog); ++i) await sleep(100);
-    const line = serverLog.split('\n').find((l) => l.includes('metrics: ')) ?? '';
-    check(line.includes(`(${finalImaging.fluoro_pulses} pulses), cine ${finalImaging.cine_frames} frames`) && line.includes(`contrast ${finalImaging.contrast_volume_mL.toFixed(1)} mL`),
-      `the session's final metrics line: ${line.slice(line.indexOf('fluoroscopy')).trim()}`);
+    finalForLog = finalImaging; // checked against run's final metrics line once it has exited
   }
 
   check(external.length === 0, `nothing loaded from outside the server${external.length ? `: ${external.join(', ')}` : ''}`);
@@ -559,8 +555,17 @@ try {
 } finally {
   if (context) await context.close().catch(() => {});
   if (!serverExited) server.kill('SIGTERM');
-  for (let i = 0; i < 50 && !serverExited; ++i) await sleep(100);
+  for (let i = 0; i < 300 && !serverExited; ++i) await sleep(100);
   if (!serverExited) server.kill('SIGKILL');
+}
+// the session's own report at exit (`angioforce run`'s final metrics line, printed on Stop or on
+// SIGTERM) has the numbers the page showed
+if (finalForLog && hasRun) {
+  await sleep(200); // the last of its output
+  const line = serverLog.split('\n').find((l) => l.includes('metrics: ')) ?? '';
+  check(line.includes(`(${finalForLog.fluoro_pulses} pulses), cine ${finalForLog.cine_frames} frames`) && line.includes(`contrast ${finalForLog.contrast_volume_mL.toFixed(1)} mL`),
+    `the session's final metrics line: ${line.includes('fluoroscopy') ? line.slice(line.indexOf('fluoroscopy')).trim() : line.trim()}`);
+  if (failures.length) exitCode = 1;
 }
 console.log(exitCode === 0 ? 'PASS' : `FAILED: ${failures.length} check(s)${failures.length ? `: ${failures.join('; ')}` : ''}`);
 process.exit(exitCode);
