@@ -35,6 +35,8 @@ struct ReferenceCliOptions {
   bool fixed_contacts = false;
   bool no_access_clamp = false;
   bool snap_reentry = false;
+  bool newton = false;
+  bool implicit_damping = false;
   double sheath_clearance = -1.0;  // [m] < 0: the default
   int record_every = 1;
   double speed = 0.0;     // [m/s]
@@ -70,6 +72,8 @@ void run_reference_cmd(const ReferenceCliOptions& o) {
   opt.contacts_by_rod_length = !o.fixed_contacts;
   opt.clamp_at_access = !o.no_access_clamp;
   opt.ease_reentry = !o.snap_reentry;
+  opt.newton_solver = o.newton;
+  opt.implicit_damping = o.implicit_damping;
   if (o.sheath_clearance >= 0.0) {
     if (!(o.sheath_clearance > 0.0))
       throw InputError("reference: --sheath-clearance must be > 0 m");
@@ -220,6 +224,12 @@ void register_reference(CLI::App& app) {
   cmd->add_flag("--snap-reentry", o->snap_reentry,
                 "hold a joint that re-enters the sheath straight at once (default: at its angle "
                 "of entry, eased to 0 over one capsule length behind the access point)");
+  cmd->add_flag("--newton", o->newton,
+                "MuJoCo's Newton solver (default: conjugate gradient, the same solution to "
+                "1e-10 at a fraction of the cost for long chains)");
+  cmd->add_flag("--implicit-damping", o->implicit_damping,
+                "MuJoCo's implicit joint damping (default: the same damping applied explicitly, "
+                "without a second mass-matrix factorization per step)");
   cmd->add_option("--sheath-clearance", o->sheath_clearance,
                   "radial play of the chain in the straight sheath [m] (default 3e-4)");
   cmd->add_option("--set", o->overrides, "scenario override key.path=value (repeatable)");

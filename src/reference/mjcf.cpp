@@ -381,9 +381,10 @@ MjcfFiles make_mjcf(const Model& m, const ReferenceOptions& opt, const ChainLayo
     << " N/m, D = " << num(c.d_stiff) << " N s/m -->\n"
     << "  <compiler angle=\"radian\"/>\n"
     << "  <option timestep=\"" << num(m.spec.dt) << "\" gravity=\"0 0 " << num(-m.spec.gravity)
-    << "\" integrator=\"Euler\" solver=\"Newton\" iterations=\"" << opt.solver_iterations
-    << "\" tolerance=\"1e-10\" cone=\"" << (opt.elliptic_cone ? "elliptic" : "pyramidal")
-    << "\" impratio=\"" << num(opt.impratio) << "\" jacobian=\"dense\"/>\n"
+    << "\" integrator=\"Euler\" solver=\"" << (opt.newton_solver ? "Newton" : "CG")
+    << "\" iterations=\"" << opt.solver_iterations << "\" tolerance=\"1e-10\" cone=\""
+    << (opt.elliptic_cone ? "elliptic" : "pyramidal") << "\" impratio=\"" << num(opt.impratio)
+    << "\" jacobian=\"dense\"/>\n"
     << "  <size nconmax=\"" << ncon << "\" njmax=\"" << 4 * ncon + 16 << "\""
     << (opt.one_face_per_capsule ? " nuser_geom=\"" + std::to_string(kSectorUserSize) + "\""
                                  : std::string())

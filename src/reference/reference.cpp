@@ -104,6 +104,8 @@ struct ReferenceSim::Impl {
   int slide_qpos = 0, roll_qpos = 0, tip_site = 0;
   Vec3 tip_force = Vec3::Zero();
   int bad_qacc_seen = 0;
+  // [N m s/rad] per dof: joint damping applied explicitly (empty: MuJoCo's implicit damping)
+  std::vector<double> dof_damping;
 
   /// Calls fn(contact, force[6] in the contact frame (normal first), wire segment or -1, stiff
   /// wall?, depth [m]) for each contact of the wire with a wall; sheath contacts are skipped.
@@ -188,6 +190,13 @@ ReferenceSim::ReferenceSim(const Model& m, const ReferenceOptions& opt, double m
   s.slide_qpos = mm->jnt_qposadr[mj_name2id(mm, mjOBJ_JOINT, "insert")];
   s.roll_qpos = mm->jnt_qposadr[mj_name2id(mm, mjOBJ_JOINT, "roll")];
   s.tip_site = mj_name2id(mm, mjOBJ_SITE, "tip");
+
+  // joint damping: explicit unless asked for MuJoCo's implicit one (its second factorization of
+  // the dense chain mass matrix every step; docs/reference-engine.md "Cost of a step")
+  if (!opt.implicit_damping) {
+    s.dof_damping.assign(mm->dof_damping, mm->dof_damping + mm->nv);
+    std::fill(mm->dof_damping, mm->dof_damping + mm->nv, 0.0);
+  }
 
   s.data.reset(mj_makeData(mm));
   if (!s.data) throw std::runtime_error("reference: MuJoCo could not allocate mjData");
@@ -372,6 +381,10 @@ StepReport ReferenceSim::step(const DeviceInput& input) {
       d->xfrc_applied[6 * b + 3 + k] = tq[k];
     }
   }
+
+  // explicit joint damping at this step's velocity (what mj_passive would add)
+  for (std::size_t k = 0; k < s.dof_damping.size(); ++k)
+    d->qfrc_applied[k] = -s.dof_damping[k] * d->qvel[k];
 
   if (s.by_rod_length) {
     // mj_step with the per-contact stiffness set between the collision and the constraint

@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "angioforce/forces/forces.hpp"
@@ -360,6 +362,68 @@ TEST(ReferenceChain, PullingBackThroughTheSheathHasNoSpikes) {
   EXPECT_LE(eased.collision, bound);
   EXPECT_GT(snapped.proximal, 2.0 * bound);
   EXPECT_GT(snapped.collision, 2.0 * bound);
+}
+
+// The fast solver settings give the same trace. The default reference solves its constraints by
+// conjugate gradient and applies joint damping explicitly; MuJoCo's Newton solver with its
+// implicit Euler damping costs 2.5x more per step at 120 capsules (docs/reference-engine.md
+// "Cost of a step"). Both minimize the same problem to 1e-10, and the explicit damping differs
+// by h c / m ~ 0.02 of a small force, so a push through the bend into the outlet's wall must give
+// the same forces: means within 0.5 % and mean |difference| within 1 % of the mean, for
+// f_collision, f_friction and f_proximal (the bounds the convergence study needs, well under its
+// 30 -> 60 capsule differences of 3-6 %). A conjugate gradient stopped after 1 iteration shows
+// that the comparison can fail (measured: see the printout).
+TEST(ReferenceSolver, ConjugateGradientAndExplicitDampingMatchNewton) {
+  const Model m = bend_model("paper-catheter");
+  const Trajectory traj = make_constant_speed(0.02, 4.0);  // 8 cm: into the outlet's wall
+  auto run = [&](bool newton, bool implicit, int iterations) {
+    ReferenceOptions opt;
+    opt.n_segments = 20;
+    opt.newton_solver = newton;
+    opt.implicit_damping = implicit;
+    opt.solver_iterations = iterations;
+    return run_reference(m, traj, opt);
+  };
+  const std::vector<StepReport> ref = run(true, true, 200);
+  const std::vector<StepReport> fast = run(false, false, 200);
+  const std::vector<StepReport> crude = run(false, false, 1);
+  ASSERT_EQ(ref.size(), fast.size());
+  ASSERT_EQ(ref.size(), crude.size());
+  struct Diff {
+    double mean_ref = 0.0, mean_rel = 0.0, abs_rel = 0.0;  // [N], share, share
+  };
+  // over the second half (in contact): the means' relative difference and mean |difference|
+  auto diff = [&](const std::vector<StepReport>& b, double StepReport::*f) {
+    double sa = 0.0, sb = 0.0, sd = 0.0;
+    const std::size_t from = ref.size() / 2;
+    for (std::size_t i = from; i < ref.size(); ++i) {
+      sa += ref[i].*f;
+      sb += b[i].*f;
+      sd += std::abs(ref[i].*f - b[i].*f);
+    }
+    Diff d;
+    d.mean_ref = sa / static_cast<double>(ref.size() - from);
+    d.mean_rel = std::abs(sb - sa) / std::abs(sa);
+    d.abs_rel = sd / std::abs(sa);
+    return d;
+  };
+  double worst_crude = 0.0;
+  for (auto [name, f] : {std::pair{"f_collision", &StepReport::f_collision},
+                         std::pair{"f_friction", &StepReport::f_friction},
+                         std::pair{"f_proximal", &StepReport::f_proximal}}) {
+    const Diff d = diff(fast, f);
+    const Diff c = diff(crude, f);
+    std::printf(
+        "%s: Newton mean %.2f mN; CG + explicit damping: mean %.3f %%, mean |diff| %.3f %%; "
+        "CG 1 iteration: %.2f %%, %.2f %%\n",
+        name, 1e3 * d.mean_ref, 100.0 * d.mean_rel, 100.0 * d.abs_rel, 100.0 * c.mean_rel,
+        100.0 * c.abs_rel);
+    EXPECT_GT(d.mean_ref, 1.0e-3) << name << " must be in contact";
+    EXPECT_LE(d.mean_rel, 0.005) << name;
+    EXPECT_LE(d.abs_rel, 0.01) << name;
+    worst_crude = std::max(worst_crude, c.abs_rel);
+  }
+  EXPECT_GT(worst_crude, 0.01) << "a 1-iteration solve must differ by more than the bound";
 }
 
 TEST(ReferenceTrace, HasTheDocumentedColumnsWithFlowEmpty) {

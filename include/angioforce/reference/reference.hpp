@@ -67,7 +67,16 @@ struct ReferenceOptions {
   /// ratio of friction to normal constraint impedance (MuJoCo `impratio`); large makes the soft
   /// friction rows Coulomb-like (see docs)
   double impratio = 200.0;
-  int solver_iterations = 50;  ///< Newton iterations per step
+  /// MuJoCo's constraint solver: Newton (true) or conjugate gradient (false). Both minimize the
+  /// same convex problem to the tolerance 1e-10; Newton factorizes an nv x nv Hessian every step
+  /// and updates it per elliptic-cone contact (O(contacts nv^2)), which makes it the costliest
+  /// stage of a long chain (docs/reference-engine.md "Cost of a step")
+  bool newton_solver = false;
+  /// MuJoCo's Euler integrator treats joint damping implicitly, with a second factorization of
+  /// the chain's dense nv x nv mass matrix every step; false applies the same damping
+  /// explicitly (-c qdot, h c / m ~ 0.02 at dt = 1 ms; docs/reference-engine.md)
+  bool implicit_damping = false;
+  int solver_iterations = 200;  ///< most solver iterations per step
   /// [m/s] when the trajectory starts at a non-zero insertion, the chain is fed there first at
   /// this speed (at least 0.1 s) and held 0.2 s, not recorded: the same as `simulate`
   double feed_speed = 0.02;
