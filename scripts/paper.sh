@@ -7,8 +7,8 @@
 #   scripts/paper.sh [--set key.path=value ...]   (passed to both reference and calibrate)
 #
 # Environment: BIN (default build/bin/angioforce), OUT (default out/paper), SEGMENTS (capsules
-# of the MuJoCo chain, default 60: the converged setting, docs/reference-engine.md
-# "Convergence"), JOBS (reference runs at once, default 3), REF_ARGS (extra options for
+# of the MuJoCo chain, default 120: the converged setting that fits 15 minutes on two cores,
+# docs/reference-engine.md "Convergence"), JOBS (reference runs at once, default 3), REF_ARGS (extra options for
 # `reference` only). Writes $OUT/ref-*.csv, $OUT/weights.json, $OUT/report/index.html, and our
 # engine's trace of each trajectory with its comparison to the reference: $OUT/ours-*.csv,
 # $OUT/compare-*.md (mean |difference| of f_collision, f_friction, f_proximal) and
@@ -36,7 +36,7 @@ mkdir -p "$OUT"
 
 # reference traces from the independent engine (MuJoCo), one per trajectory; each run is
 # single-threaded, so they run side by side (JOBS at once)
-SEGMENTS=${SEGMENTS:-60}
+SEGMENTS=${SEGMENTS:-120}
 JOBS=${JOBS:-3}
 start=$SECONDS
 pids=()
