@@ -275,6 +275,9 @@ void BM_LoadArchSized(benchmark::State& state) {
   state.counters["surface_s"] = info.surface_seconds;
   state.counters["index_s"] = info.index_seconds;
   state.counters["sdf_coarse_s"] = info.sdf.coarse_seconds;
+  state.counters["far_nodes"] = info.sdf.n_far_nodes;
+  state.counters["deep_nodes"] = info.sdf.n_deep_nodes;
+  state.counters["fine_nodes"] = info.sdf.n_bricks_active * 729.0;
 }
 BENCHMARK(BM_LoadArchSized)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1);
 

@@ -7,9 +7,9 @@
 #include <limits>
 #include <queue>
 #include <sstream>
-#include <thread>
 
 #include "angioforce/mesh/mesh_lumen.hpp"
+#include "parallel.hpp"
 
 namespace af {
 namespace {
@@ -21,26 +21,7 @@ std::string mm(const Vec3& p) {
   return os.str();
 }
 
-// runs body(first, last) over [lo, hi) split into `threads` contiguous ranges, the first on
-// the calling thread; the body must not throw (the ridge pulls below do not)
-template <class Body>
-void parallel_ranges(std::size_t lo, std::size_t hi, int threads, const Body& body) {
-  const std::size_t count = hi > lo ? hi - lo : 0;
-  const std::size_t parts =
-      std::clamp<std::size_t>(threads, 1, std::max<std::size_t>(1, count / 16));
-  if (parts <= 1) {
-    body(lo, hi);
-    return;
-  }
-  const std::size_t chunk = (count + parts - 1) / parts;
-  std::vector<std::thread> pool;
-  for (std::size_t k = 1; k < parts; ++k) {
-    const std::size_t a = lo + k * chunk, b = std::min(hi, a + chunk);
-    if (a < b) pool.emplace_back([&body, a, b] { body(a, b); });
-  }
-  body(lo, std::min(hi, lo + chunk));
-  for (auto& t : pool) t.join();
-}
+using mesh_detail::parallel_ranges;
 
 double clearance(const SurfaceField& f, const Vec3& p, Vec3* g = nullptr) {
   Vec3 grad;

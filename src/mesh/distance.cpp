@@ -146,14 +146,16 @@ double SignedDistance::box_dist2(const Node& n, const Vec3& p) const noexcept {
   return d2;
 }
 
-double SignedDistance::unsigned_distance(const Vec3& p, int hint, int& best_tri) const {
-  double best = 1e300;
+double SignedDistance::unsigned_distance(const Vec3& p, int hint, int& best_tri,
+                                         double max_distance) const {
+  double best = max_distance * max_distance;
   best_tri = -1;
   int feature = 0;
   if (hint >= 0 && hint < static_cast<int>(t_.size())) {
     const auto& t = t_[hint];
-    best = (closest_on_triangle(p, v_[t[0]], v_[t[1]], v_[t[2]], feature) - p).squaredNorm();
-    best_tri = hint;
+    const double d2 =
+        (closest_on_triangle(p, v_[t[0]], v_[t[1]], v_[t[2]], feature) - p).squaredNorm();
+    if (d2 < best) best = d2, best_tri = hint;
   }
   int stack[128];
   int sp = 0;
@@ -188,8 +190,20 @@ double SignedDistance::unsigned_distance(const Vec3& p, int hint, int& best_tri)
 }
 
 SignedDistance::Result SignedDistance::query(const Vec3& p, int hint) const {
+  return query_within(p, hint, 1e150);
+}
+
+SignedDistance::Result SignedDistance::query_within(const Vec3& p, int hint,
+                                                    double max_distance) const {
+  int triangle = -1;
+  const double d = unsigned_distance(p, hint, triangle, max_distance);
+  if (triangle < 0) return Result{};
+  return signed_result(p, triangle, d);
+}
+
+SignedDistance::Result SignedDistance::signed_result(const Vec3& p, int triangle, double d) const {
   Result r;
-  const double d = unsigned_distance(p, hint, r.triangle);
+  r.triangle = triangle;
   const auto& t = t_[r.triangle];
   int feature = 0;
   r.closest = closest_on_triangle(p, v_[t[0]], v_[t[1]], v_[t[2]], feature);
@@ -204,6 +218,130 @@ SignedDistance::Result SignedDistance::query(const Vec3& p, int hint) const {
   const double side = (p - r.closest).dot(pn);
   r.distance = side >= 0 ? d : -d;
   return r;
+}
+
+void SignedDistance::gather_leaves(const Vec3& lo, const Vec3& hi, double reach,
+                                   LocalLeaves& out) const {
+  const double r2 = reach * reach;
+  auto gap2 = [&](const Node& n) {
+    double d2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = std::max({0.0, double(n.lo[k]) - hi[k], lo[k] - double(n.hi[k])});
+      d2 += d * d;
+    }
+    return d2;
+  };
+  out.centre = 0.5 * (lo + hi);
+  std::vector<std::pair<double, int>> found;  // (distance from the centre, node)
+  int stack[128];
+  int sp = 0;
+  stack[sp++] = 0;
+  while (sp > 0) {
+    const int ni = stack[--sp];
+    const Node& n = nodes_[ni];
+    if (gap2(n) >= r2) continue;
+    if (n.left < 0) {
+      found.emplace_back(std::sqrt(box_dist2(n, out.centre)), ni);
+      continue;
+    }
+    if (sp + 2 > 128) continue;  // cannot happen for depth <= 60
+    stack[sp++] = n.right;
+    stack[sp++] = n.left;
+  }
+  std::sort(found.begin(), found.end());
+  for (int k = 0; k < 3; ++k) {
+    out.lo[k].resize(found.size());
+    out.hi[k].resize(found.size());
+  }
+  out.first.resize(found.size());
+  out.count.resize(found.size());
+  out.gap.resize(found.size());
+  for (std::size_t i = 0; i < found.size(); ++i) {
+    const Node& n = nodes_[found[i].second];
+    for (int k = 0; k < 3; ++k) {
+      out.lo[k][i] = n.lo[k];
+      out.hi[k][i] = n.hi[k];
+    }
+    out.first[i] = n.first;
+    out.count[i] = n.count;
+    out.gap[i] = found[i].first;
+  }
+}
+
+void SignedDistance::gather_leaves(const LocalLeaves& from, const Vec3& lo, const Vec3& hi,
+                                   double reach, LocalLeaves& out) {
+  const double r2 = reach * reach;
+  out.centre = 0.5 * (lo + hi);
+  std::vector<std::pair<double, std::size_t>> found;  // (distance from the centre, index)
+  for (std::size_t i = 0; i < from.first.size(); ++i) {
+    double gap2 = 0, c2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double g = std::max({0.0, from.lo[k][i] - hi[k], lo[k] - from.hi[k][i]});
+      const double c =
+          std::max({0.0, from.lo[k][i] - out.centre[k], out.centre[k] - from.hi[k][i]});
+      gap2 += g * g;
+      c2 += c * c;
+    }
+    if (gap2 < r2) found.emplace_back(std::sqrt(c2), i);
+  }
+  std::sort(found.begin(), found.end());
+  for (int k = 0; k < 3; ++k) {
+    out.lo[k].resize(found.size());
+    out.hi[k].resize(found.size());
+  }
+  out.first.resize(found.size());
+  out.count.resize(found.size());
+  out.gap.resize(found.size());
+  for (std::size_t j = 0; j < found.size(); ++j) {
+    const std::size_t i = found[j].second;
+    for (int k = 0; k < 3; ++k) {
+      out.lo[k][j] = from.lo[k][i];
+      out.hi[k][j] = from.hi[k][i];
+    }
+    out.first[j] = from.first[i];
+    out.count[j] = from.count[i];
+    out.gap[j] = found[j].first;
+  }
+}
+
+SignedDistance::Result SignedDistance::query_local(const Vec3& p, int hint, double max_distance,
+                                                   const LocalLeaves& leaves) const {
+  double best = max_distance * max_distance;
+  int best_tri = -1, feature = 0;
+  if (hint >= 0 && hint < static_cast<int>(t_.size())) {
+    const auto& t = t_[hint];
+    const double d2 =
+        (closest_on_triangle(p, v_[t[0]], v_[t[1]], v_[t[2]], feature) - p).squaredNorm();
+    if (d2 < best) best = d2, best_tri = hint;
+  }
+  // leaves by ascending distance from the centre: a leaf's box is at least its distance from
+  // the centre minus |p - centre| from p, so the scan stops once that exceeds the best so far;
+  // a triangle is skipped when its plane is already farther than the best
+  const double off = (p - leaves.centre).norm();
+  double best_d = std::sqrt(best);
+  const std::size_t n = leaves.first.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (leaves.gap[i] - off >= best_d) break;
+    const double dx = std::max(0.0, std::max(leaves.lo[0][i] - p.x(), p.x() - leaves.hi[0][i]));
+    const double dy = std::max(0.0, std::max(leaves.lo[1][i] - p.y(), p.y() - leaves.hi[1][i]));
+    const double dz = std::max(0.0, std::max(leaves.lo[2][i] - p.z(), p.z() - leaves.hi[2][i]));
+    if (dx * dx + dy * dy + dz * dz >= best) continue;
+    for (int j = leaves.first[i]; j < leaves.first[i] + leaves.count[i]; ++j) {
+      const int tri = order_[j];
+      const auto& t = t_[tri];
+      const double plane = (p - v_[t[0]]).dot(face_n_[tri]);
+      if (plane * plane >= best) continue;
+      const double e2 =
+          (closest_on_triangle(p, v_[t[0]], v_[t[1]], v_[t[2]], feature) - p).squaredNorm();
+      if (e2 < best) {
+        best = e2;
+        best_tri = tri;
+        best_d = std::sqrt(best);
+      }
+    }
+  }
+  if (best_tri < 0) return Result{};
+  return signed_result(p, best_tri, std::sqrt(best));
 }
 
 std::size_t SignedDistance::memory_bytes() const {

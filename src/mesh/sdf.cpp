@@ -5,10 +5,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <thread>
 
 #include "angioforce/mesh/mesh_lumen.hpp"
 #include "distance.hpp"
+#include "parallel.hpp"
 
 namespace af {
 
@@ -16,6 +16,90 @@ namespace {
 constexpr int kB = 8;       // cells per brick edge
 constexpr int kN = kB + 1;  // nodes per brick edge
 constexpr int kBrickNodes = kN * kN * kN;
+
+// the triangles that share a vertex with each triangle, for a walk over the surface to the
+// triangle closest to a point (a local minimum of the distance, see `descend`)
+class TriangleWalk {
+ public:
+  explicit TriangleWalk(const TriangleMesh& m) : m_(m) {
+    const std::size_t nt = m.triangles.size(), nv = m.vertices.size();
+    std::vector<int> vstart(nv + 1, 0), vtri(3 * nt);
+    for (const auto& t : m.triangles) {
+      for (int v : t) ++vstart[v + 1];
+    }
+    for (std::size_t v = 0; v < nv; ++v) vstart[v + 1] += vstart[v];
+    std::vector<int> fill(vstart.begin(), vstart.end() - 1);
+    for (std::size_t i = 0; i < nt; ++i) {
+      for (int v : m.triangles[i]) vtri[fill[v]++] = static_cast<int>(i);
+    }
+    normal_.resize(nt);
+    for (std::size_t i = 0; i < nt; ++i) {
+      const auto& t = m.triangles[i];
+      const Vec3 n =
+          (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]);
+      const double len = n.norm();
+      normal_[i] = len > 0 ? Vec3(n / len) : Vec3::Zero();
+    }
+    start_.assign(nt + 1, 0);
+    ring_.reserve(14 * nt);
+    std::vector<int> r;
+    for (std::size_t i = 0; i < nt; ++i) {
+      r.clear();
+      for (int v : m.triangles[i])
+        r.insert(r.end(), vtri.begin() + vstart[v], vtri.begin() + vstart[v + 1]);
+      std::sort(r.begin(), r.end());
+      r.erase(std::unique(r.begin(), r.end()), r.end());
+      for (int u : r) {
+        if (u != static_cast<int>(i)) ring_.push_back(u);
+      }
+      start_[i + 1] = static_cast<int>(ring_.size());
+    }
+  }
+
+  /// [m^2] squared distance from p to triangle t.
+  double dist2(const Vec3& p, int t) const noexcept {
+    const auto& tr = m_.triangles[t];
+    int feature = 0;
+    return (mesh_detail::closest_on_triangle(p, m_.vertices[tr[0]], m_.vertices[tr[1]],
+                                             m_.vertices[tr[2]], feature) -
+            p)
+        .squaredNorm();
+  }
+
+  /// Moves from triangle t (at squared distance d2 from p) to the closest triangle sharing a
+  /// vertex with it while that one is closer: ends at a triangle no neighbour of which is
+  /// closer, a local minimum of the distance over the surface. Whether it is the global one
+  /// depends on the start; see the fine bricks in SurfaceField's constructor.
+  void descend(const Vec3& p, int& t, double& d2) const noexcept {
+    for (int step = 0; step < 4096; ++step) {
+      int next = -1;
+      for (int k = start_[t]; k < start_[t + 1]; ++k) {
+        const int u = ring_[k];
+        // the plane's distance is a lower bound of the triangle's
+        const double plane = (p - m_.vertices[m_.triangles[u][0]]).dot(normal_[u]);
+        if (plane * plane >= d2) continue;
+        const double d = dist2(p, u);
+        if (d < d2) d2 = d, next = u;
+      }
+      if (next < 0) return;
+      t = next;
+    }
+  }
+
+  /// Whether triangles t and u share a vertex (or are the same).
+  bool adjacent(int t, int u) const noexcept {
+    if (t == u) return true;
+    for (int k = start_[t]; k < start_[t + 1]; ++k) {
+      if (ring_[k] == u) return true;
+    }
+    return false;
+  }
+
+ private:
+  const TriangleMesh& m_;
+  std::vector<Vec3> normal_;       // unit face normals (zero for zero area)
+  std::vector<int> start_, ring_;  // CSR: ring_[start_[t] .. start_[t + 1]) of triangle t
+};
 }  // namespace
 
 struct SurfaceField::Impl {
@@ -131,18 +215,8 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
   if (total > (std::size_t(1) << 31)) throw MeshError("sdf resolution too fine: too many bricks");
 
   const int n_threads = std::max(1, opt.threads);
-  auto parallel = [&](std::size_t n, auto&& fn) {
-    if (n_threads <= 1 || n < 64) {
-      fn(std::size_t(0), n);
-      return;
-    }
-    std::vector<std::thread> pool;
-    const std::size_t chunk = (n + n_threads - 1) / n_threads;
-    for (int t = 0; t < n_threads; ++t) {
-      const std::size_t a = t * chunk, b = std::min(n, a + chunk);
-      if (a < b) pool.emplace_back([&fn, a, b] { fn(a, b); });
-    }
-    for (auto& th : pool) th.join();
+  auto parallel = [&](std::size_t n, auto&& fn, std::size_t grain = 0) {
+    mesh_detail::parallel_ranges(0, n, n_threads, fn, grain);
   };
 
   // coarse grid: signed distance at every brick corner, exact except outside the surface where
@@ -154,6 +228,7 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
   const int cx = m.nb[0] + 1, cy = m.nb[1] + 1, cz = m.nb[2] + 1;
   m.coarse.assign(std::size_t(cx) * cy * cz, 0.0f);
   std::vector<float> coarse_lower(m.coarse.size(), 0.0f);
+  std::vector<std::int32_t> coarse_tri(m.coarse.size(), -1);  // closest triangle, -1 = unknown
   parallel(std::size_t(cy) * cz, [&](std::size_t a, std::size_t b) {
     int hint = -1;
     for (std::size_t row = a; row < b; ++row) {
@@ -180,6 +255,7 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
         hint = r.triangle;
         m.coarse[c] = static_cast<float>(r.distance);
         coarse_lower[c] = static_cast<float>(std::abs(r.distance));
+        coarse_tri[c] = r.triangle;
       }
     }
   });
@@ -209,105 +285,232 @@ SurfaceField::SurfaceField(const PreparedSurface& surface, const SdfOptions& opt
   }
   stats_.n_bricks_active = active.size();
   m.bricks.assign(active.size() * kBrickNodes, 0.0f);
+  // closest triangle of each fine node (-1 = unknown), for the deep nodes' walks
+  std::vector<std::int32_t> brick_tri(m.bricks.size(), -1);
+  const TriangleWalk walk(surface.capped);
 
-  // fine bricks: exact signed distance at every node inside the surface and at every node
-  // within `far` of the wall; a face shared with an earlier brick of the same thread is copied
-  // from it. A node certainly farther than `far` OUTSIDE takes the coarse grid's value, as it
-  // would outside an active brick: an exact search costs in proportion to the triangles within
-  // the node's distance, so these far nodes were half the build time of an arch-sized surface.
-  // (Inside, the computed centerline follows the field's maximum, so it stays exact there.)
-  // "Certainly" uses only that the true distance is 1-Lipschitz: |d(p)| >= |d(q)| - |p - q| for
-  // the coarse corners q and for the nodes filled before p, with the lower bounds they keep, and
-  // the sign cannot change before |d| reaches 0.
+  // fine bricks: exact signed distance at every node within `far` of the wall, from a search
+  // of the BVH leaves near the brick (gathered once per brick octant, nearest first, cut off
+  // at `far`); a face shared with an earlier brick of the same range is copied from it.
+  // A node farther than `far` OUTSIDE takes the coarse grid's value, as it would outside an
+  // active brick. A node farther than `far` INSIDE (the computed centerline follows the
+  // field's maximum there) takes the distance to the triangle that a walk over the surface
+  // reaches from its neighbours' closest triangles, swept three times through the brick: an
+  // upper bound of |d|, equal to it unless every start lies in the basin of another local
+  // minimum (measured within 8 um of the exact search on the shared aorta, docs/ct-anatomy.md).
+  // Either costs a few triangles, where an exact search visits every triangle within the
+  // node's distance. "Farther" is certain: either the cut-off search found no triangle, or the
+  // true distance is 1-Lipschitz, |d(p)| >= |d(q)| - |p - q| for the coarse corners q and the
+  // nodes filled before p, with the lower bounds they keep; the sign cannot change before |d|
+  // reaches 0, so a node beyond `far` is on the side of its neighbour at h.
   const double far = opt.band + 2.0 * m.h;  // a cell's nodes lie within sqrt(3) h of its points
-  std::atomic<std::size_t> n_far{0};
-  parallel(active.size(), [&](std::size_t a, std::size_t b) {
-    int hint = -1;
-    std::size_t far_here = 0;
-    float lower[kBrickNodes];  // [m] lower bound of |d| of each node; 0 = none known (copied)
-    float sign[kBrickNodes];   // its sign where lower > 0
-    for (std::size_t n = a; n < b; ++n) {
-      const std::size_t bi = active[n];
-      const int i = static_cast<int>(bi % m.nb[0]);
-      const int j = static_cast<int>((bi / m.nb[0]) % m.nb[1]);
-      const int k = static_cast<int>(bi / (std::size_t(m.nb[0]) * m.nb[1]));
-      float* dst = m.bricks.data() + n * kBrickNodes;
-      auto neighbour = [&](int di, int dj, int dk) -> const float* {
-        const int ii = i - di, jj = j - dj, kk = k - dk;
-        if (ii < 0 || jj < 0 || kk < 0) return nullptr;
-        const std::int32_t id = m.index[(std::size_t(kk) * m.nb[1] + jj) * m.nb[0] + ii];
-        if (id < 0 || std::size_t(id) < a || std::size_t(id) >= n) return nullptr;
-        return m.bricks.data() + std::size_t(id) * kBrickNodes;
-      };
-      const float* nx = neighbour(1, 0, 0);
-      const float* ny = neighbour(0, 1, 0);
-      const float* nz = neighbour(0, 0, 1);
-      const Vec3 base = m.origin + brick * Vec3(i, j, k);
-      double corner[8], corner_lower[8];
-      for (int c = 0; c < 8; ++c) {
-        const std::size_t q = m.cidx(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2));
-        corner[c] = m.coarse[q];
-        corner_lower[c] = coarse_lower[q];
-      }
-      for (int z = 0; z < kN; ++z) {
-        for (int y = 0; y < kN; ++y) {
-          for (int x = 0; x < kN; ++x) {
-            const int l = (z * kN + y) * kN + x;
-            lower[l] = 0.0f;
-            if (x == 0 && nx) {
-              dst[l] = nx[(z * kN + y) * kN + kB];
-              continue;
+  const double deep = far;
+  std::atomic<std::size_t> n_far{0}, n_deep{0};
+  parallel(
+      active.size(),
+      [&](std::size_t a, std::size_t b) {
+        int hint = -1;
+        std::size_t far_here = 0, deep_here = 0;
+        float lower[kBrickNodes];  // [m] lower bound of |d| of each node; 0 = none known (copied)
+        float sign[kBrickNodes];   // its sign where lower > 0
+        bool walked[kBrickNodes];  // took its value from a walk
+        // leaves of the BVH within `deep` of the brick, and of each of its eight octants
+        mesh_detail::SignedDistance::LocalLeaves leaves, octant_leaves[8];
+        for (std::size_t n = a; n < b; ++n) {
+          const std::size_t bi = active[n];
+          const int i = static_cast<int>(bi % m.nb[0]);
+          const int j = static_cast<int>((bi / m.nb[0]) % m.nb[1]);
+          const int k = static_cast<int>(bi / (std::size_t(m.nb[0]) * m.nb[1]));
+          float* dst = m.bricks.data() + n * kBrickNodes;
+          std::int32_t* tri = brick_tri.data() + n * kBrickNodes;
+          auto neighbour = [&](int di, int dj, int dk) -> const float* {
+            const int ii = i - di, jj = j - dj, kk = k - dk;
+            if (ii < 0 || jj < 0 || kk < 0) return nullptr;
+            const std::int32_t id = m.index[(std::size_t(kk) * m.nb[1] + jj) * m.nb[0] + ii];
+            if (id < 0 || std::size_t(id) < a || std::size_t(id) >= n) return nullptr;
+            return m.bricks.data() + std::size_t(id) * kBrickNodes;
+          };
+          const float* nx = neighbour(1, 0, 0);
+          const float* ny = neighbour(0, 1, 0);
+          const float* nz = neighbour(0, 0, 1);
+          const Vec3 base = m.origin + brick * Vec3(i, j, k);
+          bool gathered = false,
+               octant_gathered[8] = {false, false, false, false, false, false, false, false};
+          double corner[8], corner_lower[8];
+          std::int32_t corner_tri[8];
+          for (int c = 0; c < 8; ++c) {
+            const std::size_t q = m.cidx(i + (c & 1), j + ((c >> 1) & 1), k + (c >> 2));
+            corner[c] = m.coarse[q];
+            corner_lower[c] = coarse_lower[q];
+            corner_tri[c] = coarse_tri[q];
+          }
+          auto tri_of = [&](const float* nb, int ln) {
+            return brick_tri[static_cast<std::size_t>(nb - m.bricks.data()) + ln];
+          };
+          for (int z = 0; z < kN; ++z) {
+            for (int y = 0; y < kN; ++y) {
+              for (int x = 0; x < kN; ++x) {
+                const int l = (z * kN + y) * kN + x;
+                lower[l] = 0.0f;
+                walked[l] = false;
+                if (x == 0 && nx) {
+                  dst[l] = nx[(z * kN + y) * kN + kB];
+                  tri[l] = tri_of(nx, (z * kN + y) * kN + kB);
+                  continue;
+                }
+                if (y == 0 && ny) {
+                  dst[l] = ny[(z * kN + kB) * kN + x];
+                  tri[l] = tri_of(ny, (z * kN + kB) * kN + x);
+                  continue;
+                }
+                if (z == 0 && nz) {
+                  dst[l] = nz[(kB * kN + y) * kN + x];
+                  tri[l] = tri_of(nz, (kB * kN + y) * kN + x);
+                  continue;
+                }
+                // the best lower bound of |d| from the corners and the nodes filled before
+                double lb = 0.0, sg = 1.0;
+                for (int c = 0; c < 8; ++c) {
+                  const double dx = ((c & 1) ? kB - x : x) * m.h,
+                               dy = (((c >> 1) & 1) ? kB - y : y) * m.h,
+                               dz = ((c >> 2) ? kB - z : z) * m.h;
+                  const double bound = corner_lower[c] - std::sqrt(dx * dx + dy * dy + dz * dz);
+                  if (bound > lb) lb = bound, sg = corner[c] > 0 ? 1.0 : -1.0;
+                }
+                auto from = [&](int ln) {
+                  const double bound = lower[ln] - m.h;
+                  if (lower[ln] > 0 && bound > lb) lb = bound, sg = sign[ln];
+                };
+                if (x > 0) from(l - 1);
+                if (y > 0) from(l - kN);
+                if (z > 0) from(l - kN * kN);
+                // certainly far outside: the coarse trilinear value, kept on the certain side
+                auto far_outside = [&] {
+                  const double fx = double(x) / kB, fy = double(y) / kB, fz = double(z) / kB;
+                  double v = 0.0;
+                  for (int c = 0; c < 8; ++c) {
+                    v += corner[c] * ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) *
+                         ((c >> 2) ? fz : 1 - fz);
+                  }
+                  dst[l] = static_cast<float>(-std::max(lb, -v));
+                  lower[l] = static_cast<float>(lb);
+                  sign[l] = -1.0f;
+                  ++far_here;
+                };
+                const Vec3 p = base + m.h * Vec3(x, y, z);
+                // certainly deep inside: the distance to the closest triangle that a walk over the
+                // surface finds from the nearest of the triangles closest to the brick's corners
+                // and to the node's filled neighbours
+                auto deep_inside = [&] {
+                  int t = -1;
+                  double d2 = 1e300;
+                  auto start = [&](std::int32_t c) {
+                    if (c < 0 || c == t) return;
+                    const double dc = walk.dist2(p, c);
+                    if (dc < d2) d2 = dc, t = c;
+                  };
+                  start(hint);
+                  for (int c = 0; c < 8; ++c) start(corner_tri[c]);
+                  if (x > 0) start(tri[l - 1]);
+                  if (y > 0) start(tri[l - kN]);
+                  if (z > 0) start(tri[l - kN * kN]);
+                  if (t < 0) return false;
+                  walk.descend(p, t, d2);
+                  hint = t;
+                  tri[l] = t;
+                  dst[l] = static_cast<float>(std::max(lb, std::sqrt(d2)));
+                  lower[l] = static_cast<float>(lb);
+                  sign[l] = 1.0f;
+                  walked[l] = true;
+                  ++deep_here;
+                  return true;
+                };
+                if (lb > far && sg < 0) {
+                  far_outside();
+                  continue;
+                }
+                if (opt.walk_deep && lb > deep && sg > 0 && deep_inside()) continue;
+                // an exact search, cut off at `deep`: beyond it the node is certainly deep or far,
+                // on the side of its neighbours (at h < deep, so the wall is not between them)
+                if (!gathered) {
+                  m.sd.gather_leaves(base, base + Vec3::Constant(brick), deep, leaves);
+                  gathered = true;
+                }
+                const int o = (x > kB / 2) | ((y > kB / 2) << 1) | ((z > kB / 2) << 2);
+                if (!octant_gathered[o]) {
+                  const Vec3 olo = base + 0.5 * brick * Vec3(o & 1, (o >> 1) & 1, o >> 2);
+                  mesh_detail::SignedDistance::gather_leaves(
+                      leaves, olo, olo + Vec3::Constant(0.5 * brick), deep, octant_leaves[o]);
+                  octant_gathered[o] = true;
+                }
+                const auto r = m.sd.query_local(p, hint, deep, octant_leaves[o]);
+                if (r.triangle < 0) {
+                  lb = deep;
+                  const double side = x > 0   ? dst[l - 1]
+                                      : y > 0 ? dst[l - kN]
+                                      : z > 0 ? dst[l - kN * kN]
+                                              : corner[0];
+                  if (side < 0) {
+                    far_outside();
+                    continue;
+                  }
+                  if (opt.walk_deep && deep_inside()) continue;
+                  // no start triangle known (or no walk wanted): the full search
+                  const auto e = m.sd.query(p, hint);
+                  hint = e.triangle;
+                  tri[l] = e.triangle;
+                  dst[l] = static_cast<float>(e.distance);
+                  lower[l] = static_cast<float>(std::abs(e.distance));
+                  sign[l] = e.distance > 0 ? 1.0f : -1.0f;
+                  continue;
+                }
+                hint = r.triangle;
+                tri[l] = r.triangle;
+                dst[l] = static_cast<float>(r.distance);
+                lower[l] = static_cast<float>(std::abs(r.distance));
+                sign[l] = r.distance > 0 ? 1.0f : -1.0f;
+              }
             }
-            if (y == 0 && ny) {
-              dst[l] = ny[(z * kN + kB) * kN + x];
-              continue;
-            }
-            if (z == 0 && nz) {
-              dst[l] = nz[(kB * kN + y) * kN + x];
-              continue;
-            }
-            // the best lower bound of |d| from the corners and the nodes filled before
-            double lb = 0.0, sg = 1.0;
-            for (int c = 0; c < 8; ++c) {
-              const double dx = ((c & 1) ? kB - x : x) * m.h,
-                           dy = (((c >> 1) & 1) ? kB - y : y) * m.h,
-                           dz = ((c >> 2) ? kB - z : z) * m.h;
-              const double bound = corner_lower[c] - std::sqrt(dx * dx + dy * dy + dz * dz);
-              if (bound > lb) lb = bound, sg = corner[c] > 0 ? 1.0 : -1.0;
-            }
+          }
+          // two more sweeps over the walked nodes, backwards then forwards: a walk from the closest
+          // triangles of the six neighbours, kept when nearer. Where the closest wall point jumps
+          // across the lumen's ridge (two local minima of nearly equal distance), one sweep carries
+          // the far side's triangle over the ridge; the others bring the near side's back.
+          auto resweep = [&](int l) {
+            if (!walked[l]) return;
+            const int x = l % kN, y = (l / kN) % kN, z = l / (kN * kN);
+            const Vec3 p = base + m.h * Vec3(x, y, z);
+            double best = double(dst[l]) * dst[l];
+            int bt = tri[l];
             auto from = [&](int ln) {
-              const double bound = lower[ln] - m.h;
-              if (lower[ln] > 0 && bound > lb) lb = bound, sg = sign[ln];
+              const std::int32_t c = tri[ln];
+              // a walk from a triangle next to the minimum found so far nearly always ends there
+              if (c < 0 || walk.adjacent(bt, c)) return;
+              int t = c;
+              double d2 = walk.dist2(p, t);
+              walk.descend(p, t, d2);
+              if (d2 < best) best = d2, bt = t;
             };
+            if (x < kB) from(l + 1);
+            if (y < kB) from(l + kN);
+            if (z < kB) from(l + kN * kN);
             if (x > 0) from(l - 1);
             if (y > 0) from(l - kN);
             if (z > 0) from(l - kN * kN);
-            if (lb > far && sg < 0) {
-              // certainly far outside: the coarse trilinear value, kept on the certain side
-              const double fx = double(x) / kB, fy = double(y) / kB, fz = double(z) / kB;
-              double v = 0.0;
-              for (int c = 0; c < 8; ++c) {
-                v += corner[c] * ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) *
-                     ((c >> 2) ? fz : 1 - fz);
-              }
-              dst[l] = static_cast<float>(sg * std::max(lb, sg * v));
-              lower[l] = static_cast<float>(lb);
-              sign[l] = static_cast<float>(sg);
-              ++far_here;
-              continue;
+            if (bt != tri[l]) {
+              tri[l] = bt;
+              dst[l] = static_cast<float>(std::max(double(lower[l]), std::sqrt(best)));
             }
-            const auto r = m.sd.query(base + m.h * Vec3(x, y, z), hint);
-            hint = r.triangle;
-            dst[l] = static_cast<float>(r.distance);
-            lower[l] = static_cast<float>(std::abs(r.distance));
-            sign[l] = r.distance > 0 ? 1.0f : -1.0f;
-          }
+          };
+          for (int l = kBrickNodes - 1; l >= 0; --l) resweep(l);
+          for (int l = 0; l < kBrickNodes; ++l) resweep(l);
         }
-      }
-    }
-    n_far += far_here;
-  });
+        n_far += far_here;
+        n_deep += deep_here;
+      },
+      64);
   stats_.n_far_nodes = n_far;
+  stats_.n_deep_nodes = n_deep;
 
   // open ends: tube extensions, radius = the end's mean radius
   if (opt.end_extension > 0) {

@@ -148,6 +148,85 @@ TEST(SurfaceField, AgreesWithBruteForceOn10000RandomPointsWithinItsResolution) {
   }
 }
 
+// half a torus (centre-line radius 60 mm) of tube radius 13 -> 6 mm, open at both ends, 64
+// vertices a ring every 1 mm: deep inside (up to 13 mm from the wall) and curved
+TriangleMesh curved_tube() {
+  TriangleMesh m;
+  const int na = 64, nr = 189;
+  for (int i = 0; i < nr; ++i) {
+    const double phi = kPi * i / (nr - 1), r = 13e-3 - 7e-3 * i / (nr - 1);
+    const Vec3 c(60e-3 * std::cos(phi), 60e-3 * std::sin(phi), 0.0);
+    const Vec3 u = c.normalized(), v(0, 0, 1);
+    for (int a = 0; a < na; ++a) {
+      const double t = 2 * kPi * a / na;
+      m.vertices.push_back(c + r * (std::cos(t) * u + std::sin(t) * v));
+    }
+  }
+  for (int i = 0; i + 1 < nr; ++i) {
+    for (int a = 0; a < na; ++a) {
+      const int p = i * na, q = (i + 1) * na, a1 = (a + 1) % na;
+      m.triangles.push_back({p + a, q + a1, p + a1});
+      m.triangles.push_back({p + a, q + a, q + a1});
+    }
+  }
+  return m;
+}
+
+// The fast fill (exact BVH search within band + 2h of the wall, a walk over the surface deeper
+// inside) against brute force at points near and inside the wall: within the band the error is
+// the interpolation's (<= h, as above) and the fill the same as with exact searches everywhere;
+// deeper inside the walk's value differs from the exact search's by at most kWalkTolerance.
+TEST(SurfaceField, FastFillMatchesBruteForceNearAndInsideTheWall) {
+  constexpr double kWalkTolerance = 20e-6;  // [m]
+  TriangleMesh aorta = read_surface(kData + kAorta);
+  scale_mesh(aorta, 1e-3);
+  const std::pair<const char*, TriangleMesh> surfaces[] = {{"aorta", aorta},
+                                                           {"curved tube", curved_tube()}};
+  for (const auto& [name, mesh] : surfaces) {
+    const PreparedSurface ps = prepare_surface(mesh, {}, name);
+    SdfOptions exact;
+    exact.walk_deep = false;
+    const SurfaceField fast(ps, SdfOptions{}), slow(ps, exact);
+    EXPECT_GT(fast.stats().n_deep_nodes, 10000u) << name << ": the walk was not used";
+    EXPECT_EQ(slow.stats().n_deep_nodes, 0u);
+    std::mt19937 rng(2468);
+    const Vec3 lo = ps.report.lo, hi = ps.report.hi;
+    std::uniform_real_distribution<double> ux(lo.x(), hi.x()), uy(lo.y(), hi.y()),
+        uz(lo.z(), hi.z());
+    int n_band = 0, n_deep = 0;
+    double band_err = 0, deep_err = 0, fill_diff = 0;
+    for (int i = 0; i < 40000 && n_band + n_deep < 2500; ++i) {
+      const Vec3 p(ux(rng), uy(rng), uz(rng));
+      // near the wall or inside: cheap pre-test on the field, then brute force
+      Vec3 g;
+      if (slow.sample_surface(p, g) < -fast.band()) continue;
+      const double truth = brute_signed_distance(ps.mesh, ps.capped, p);
+      if (truth < -fast.band()) continue;
+      const double vf = fast.sample_surface(p, g), ve = slow.sample_surface(p, g);
+      fill_diff = std::max(fill_diff, std::abs(vf - ve));
+      ASSERT_NEAR(vf, ve, kWalkTolerance) << name << " at " << p.transpose();
+      if (truth <= fast.band()) {
+        ++n_band;
+        band_err = std::max(band_err, std::abs(vf - truth));
+        ASSERT_LE(std::abs(vf - truth), fast.resolution()) << name << " at " << p.transpose();
+      } else {
+        ++n_deep;
+        deep_err = std::max(deep_err, std::abs(vf - truth));
+        ASSERT_GT(vf, 0.0) << name << " at " << p.transpose();
+        ASSERT_LE(std::abs(vf - truth), std::abs(ve - truth) + kWalkTolerance)
+            << name << " at " << p.transpose();
+      }
+    }
+    std::printf(
+        "%s: %d points within the band (max |error| %.1f um), %d deeper inside (max |error| "
+        "%.1f um); fast vs exact fill max %.3g um; %zu walked, %zu far nodes\n",
+        name, n_band, band_err * 1e6, n_deep, deep_err * 1e6, fill_diff * 1e6,
+        fast.stats().n_deep_nodes, fast.stats().n_far_nodes);
+    EXPECT_GT(n_band, 500) << name;
+    EXPECT_GT(n_deep, 200) << name;
+  }
+}
+
 // mean distance from VMTK's centerline points (not beyond an open end) to our tree, and the
 // radius of our tree at the nearest place against MaximumInscribedSphereRadius
 struct Deviation {

@@ -25,6 +25,10 @@ struct SdfOptions {
   /// [-] the tube extension starts this many end radii inside the surface
   double end_depth = 2.0;
   int threads = 2;  ///< threads used to fill the grid (1 = none started)
+  /// fine nodes certainly deeper inside than band + 2 resolution take the distance to the
+  /// triangle that a walk over the surface reaches from their neighbours' closest triangles
+  /// (docs/ct-anatomy.md, "Performance"); false = an exact BVH search there too
+  bool walk_deep = true;
 };
 
 /// Signed distance to the lumen wall, > 0 inside: max(SDF of the capped surface, open-end tube
@@ -64,8 +68,9 @@ class SurfaceField {
     std::size_t bytes_grid = 0;  ///< fine bricks + brick index + coarse grid: what queries touch
     std::size_t bytes_bvh = 0;   ///< the BVH and mesh kept for exact queries
     double build_seconds = 0.0;
-    double coarse_seconds = 0.0;  ///< of build_seconds: the coarse grid (one node per brick)
-    std::size_t n_far_nodes = 0;  ///< fine nodes certainly outside beyond band + 2h: coarse values
+    double coarse_seconds = 0.0;   ///< of build_seconds: the coarse grid (one node per brick)
+    std::size_t n_far_nodes = 0;   ///< fine nodes certainly outside beyond band + 2h: coarse values
+    std::size_t n_deep_nodes = 0;  ///< fine nodes certainly inside beyond band + 2h: surface walk
   };
   const Stats& stats() const noexcept { return stats_; }
 
