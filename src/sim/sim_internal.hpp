@@ -19,4 +19,25 @@ int first_free_node(const Model& m, double insertion) noexcept;
 /// Straight configuration: every node on the sheath axis at `insertion`, at rest.
 void place_in_sheath(const Model& m, State& s, double insertion, double rotation) noexcept;
 
+/// What the stages of one step carry from before the position solve to after it.
+struct SplitStep {
+  StepReport rep;
+  DeviceInput in;   ///< accepted input
+  int k = 0;        ///< first free node
+  int kq = 0;       ///< first node queried against the lumen
+  double q = 0.0;   ///< [m] insertion
+  double l0 = 0.0;  ///< [m] distance of the first free node past the access point
+  bool ok = true;   ///< false: a solve failed (the step restarts in the sheath)
+};
+
+/// `step` in two halves, for a caller that solves the free rows itself (the coaxial step,
+/// docs/physics.md §8): the first runs every stage through the assembly, leaving the free rows'
+/// block band in w.band and their right-hand side in w.rhs (the sheath's known increments in
+/// w.dx, not yet eliminated from it); the caller writes the free nodes' increments into w.dx
+/// (and clears sp.ok if its solve failed), then the second runs the stages from the
+/// integration on. step_before_solve + (block_ldlt, solve) + step_after_solve == step.
+void step_before_solve(const Model& m, State& s, Workspace& w, const DeviceInput& input,
+                       SplitStep& sp) noexcept;
+void step_after_solve(const Model& m, State& s, Workspace& w, const SplitStep& sp) noexcept;
+
 }  // namespace af::detail

@@ -915,6 +915,42 @@ void step(const Model& m, State& s, Workspace& w, const DeviceInput& input) noex
   s.report = c.rep;
 }
 
+namespace detail {
+
+// the coaxial step (docs/physics.md §8) solves the free systems of several rods as one: the
+// stages of `step` up to the assembly, then, once w.dx holds the increments, the rest
+void step_before_solve(const Model& m, State& s, Workspace& w, const DeviceInput& input,
+                       SplitStep& sp) noexcept {
+  StepCtx c(m, s, w);
+  accept_input(c, input);
+  place_sheath(c);
+  query_lumen(c);
+  calc_wall_forces(c);
+  calc_flow_forces(c);
+  calc_elastic_forces(c);
+  assemble_system(c);
+  sp = SplitStep{c.rep, c.in, c.k, c.kq, c.q, c.l0, c.ok};
+}
+
+void step_after_solve(const Model& m, State& s, Workspace& w, const SplitStep& sp) noexcept {
+  StepCtx c(m, s, w);
+  c.rep = sp.rep;
+  c.in = sp.in;
+  c.k = sp.k;
+  c.kq = sp.kq;
+  c.q = sp.q;
+  c.l0 = sp.l0;
+  c.ok = sp.ok;
+  integrate_positions(c);
+  transport_frames(c);
+  solve_twist(c);
+  report_forces(c);
+  guard_non_finite(c);
+  s.report = c.rep;
+}
+
+}  // namespace detail
+
 void feed_to(const Model& m, State& s, Workspace& w, const DeviceInput& target, double duration) {
   const int steps = std::max(1, static_cast<int>(std::ceil(duration / m.spec.dt)));
   const DeviceInput start = s.input;
