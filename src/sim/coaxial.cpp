@@ -5,11 +5,13 @@
 #include "angioforce/sim/coaxial.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <sstream>
 #include <stdexcept>
 
+#include "band_solver.hpp"
 #include "sim_internal.hpp"
 
 namespace af {
@@ -18,11 +20,10 @@ namespace {
 
 [[noreturn]] void fail(const std::string& msg) { throw std::invalid_argument(msg); }
 
-// safety factors on the stiffness ratio of the relaxation (docs/physics.md §8): measured, not
-// derived. The ratio alone (factor 1) let a stiff wire in a shaped catheter diverge; 30 on both
-// parts is the setting under which the capstan test holds (10 / 100 did not)
-constexpr double kNormalSafety = 30.0;
-constexpr double kFrictionSafety = 30.0;
+// joint nodes further apart than this in the path-length order are not coupled implicitly (the
+// profile's storage is sized for it); such a contact is applied explicitly (never seen in the
+// tests: the nearest place on the outer lies at the same path length)
+constexpr int kMaxBandNodes = 24;
 
 // accepted insertion of a step's input, as accept_input in step.cpp decides it
 double accepted_insertion(const Model& m, const State& s, const DeviceInput& in) noexcept {
@@ -143,10 +144,6 @@ CoaxialState make_coaxial_state(const CoaxialModel& m) {
     const auto nn = static_cast<std::size_t>(mk.n_nodes);
     cs.s.push_back(make_state(mk));
     cs.f_user.emplace_back(nn, Vec3::Zero());
-    cs.reaction.emplace_back(nn, Vec3::Zero());
-    cs.reaction_friction.emplace_back(nn, Vec3::Zero());
-    cs.omega.emplace_back(nn, 1.0);
-    cs.omega_friction.emplace_back(nn, 1.0);
     cs.records.emplace_back(2 * nn - 1);
     cs.vessel_hints.emplace_back(2 * nn - 1, -1);
   }
@@ -156,20 +153,29 @@ CoaxialState make_coaxial_state(const CoaxialModel& m) {
 
 CoaxialWorkspace make_coaxial_workspace(const CoaxialModel& m) {
   CoaxialWorkspace cw;
-  std::size_t most = 0;
+  std::size_t most = 0, total = 0, elements = 0;
   for (const Model& mk : m.models) {
     const auto nn = static_cast<std::size_t>(mk.n_nodes);
     cw.w.push_back(make_workspace(mk));
-    cw.raw.emplace_back(nn, Vec3::Zero());
-    cw.raw_friction.emplace_back(nn, Vec3::Zero());
-    cw.ratio.emplace_back(nn, 0.0);
-    cw.ratio_friction.emplace_back(nn, 0.0);
+    cw.global.emplace_back(nn, -1);
     most = std::max(most, 2 * nn - 1);
+    total += nn;
+    elements += 2 * nn - 1;
   }
+  cw.insertion.assign(m.models.size(), 0.0);
   cw.q_pts.assign(most, Vec3::Zero());
   cw.q_out.resize(most);
   cw.q_hint.assign(most, -1);
   cw.q_index.assign(most, 0);
+  cw.g_inst.assign(total + 1, -1);
+  cw.g_node.assign(total + 1, 0);
+  cw.g_first.assign(total + 1, 0);
+  cw.row_off.assign(3 * total, 0);
+  // a row reaches back at most kMaxBandNodes joint nodes (the couplings are checked; a rod's own
+  // band reaches two of its nodes back, with the other rods' nodes between them)
+  cw.sky.assign(3 * total * 3 * (static_cast<std::size_t>(kMaxBandNodes) + 1), 0.0);
+  cw.rhs.assign(3 * total, 0.0);
+  cw.couplings.resize(elements);
   return cw;
 }
 
@@ -201,7 +207,7 @@ void CoaxialLumen::query_batch(std::span<const Vec3> points, std::span<LumenSamp
       for (int o = self_ - 1; o >= 0 && !inside; --o) {
         const Model& mo = cm.models[o];
         const State& so = s_->s[o];
-        const double qo = so.input.insertion;
+        const double qo = w_->insertion[o];
         if (a > qo + 0.02) continue;  // far beyond its tip along the path
         // start from the segment at the same path length, walk to the nearest one
         const int jlo = std::max(0, detail::first_free_node(mo, qo) - 2);
@@ -294,60 +300,351 @@ void CoaxialLumen::query_batch(std::span<const Vec3> points, std::span<LumenSamp
 
 namespace {
 
-// the force the implicit step applied to one contact element against a device's wall, and its
-// reaction onto the outer rod
-void react(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace& cw, int k,
-           const CoaxialContactRecord& r, const Vec3& nn, const Vec3& v, double f0, double k_dt,
-           double damping, double cf, double ei_in, double mpl_in, double ea_in) noexcept {
-  const Vec3 vr = v - r.wall_velocity;
-  const double vrn = nn.dot(vr);
-  const double fn = std::max(0.0, f0 - k_dt * nn.dot(v) - damping * vrn);
-  const Vec3 ff = -cf * (vr - vrn * nn);
-  DeviceContactReport& dr = cs.device[k];
-  dr.f_normal += fn;
-  dr.f_friction += ff.norm();
-  ++dr.contacts;
-  const int o = r.outer;
-  const int j = r.seg;
-  cw.raw[o][j] -= (1.0 - r.t) * fn * nn;
-  cw.raw[o][j + 1] -= r.t * fn * nn;
-  cw.raw_friction[o][j] -= (1.0 - r.t) * ff;
-  cw.raw_friction[o][j + 1] -= r.t * ff;
-  // the relaxation of the outer's nodes: the ratio of the inner's stiffness to the outer's at
-  // the contact: bending and mass per length for the normal part, axial stiffness and mass for
-  // friction, which acts mostly along the rods (docs/physics.md §8)
-  const Model& mo = cm.models[o];
-  for (const int jj : {j, j + 1}) {
-    const double gm = mpl_in / cm.mass_per_length[o][jj];
-    cw.ratio[o][jj] = std::max(cw.ratio[o][jj], std::max(ei_in / mo.ei[jj], gm));
-    cw.ratio_friction[o][jj] =
-        std::max(cw.ratio_friction[o][jj], std::max(ea_in / cm.axial_stiffness[o][jj], gm));
-  }
-}
-
-void collect_reaction(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace& cw,
-                      int k) noexcept {
+// the inner rods' contact elements against an outer lumen, linearized: the block of each
+// element, in the inner rod's own matrix already, couples it to the outer's segment as well
+void collect_couplings(const CoaxialModel& cm, const CoaxialState& cs, CoaxialWorkspace& cw, int k,
+                       const detail::SplitStep& sp) noexcept {
   const Model& m = cm.models[k];
-  const State& s = cs.s[k];
   const Workspace& w = cw.w[k];
   const int n = m.n_nodes;
   const double dt = m.spec.dt;
-  const int kf = detail::first_free_node(m, s.input.insertion);
   const std::vector<CoaxialContactRecord>& rec = cs.records[k];
-  const std::vector<double>& mpl = cm.mass_per_length[k];
-  const std::vector<double>& ea = cm.axial_stiffness[k];
-  for (int i = kf; i < n; ++i) {
+  auto add = [&](const CoaxialContactRecord& r, int na, int i0, const Vec3& nn, double f0,
+                 double kc, double damping, double cf) {
+    CoaxialCoupling& c = cw.couplings[cw.n_couplings++];
+    c.inner = k;
+    c.outer = r.outer;
+    c.na = na;
+    c.ia[0] = i0;
+    c.ia[1] = i0 + 1;
+    c.sa[0] = na == 1 ? 1.0 : 0.5;
+    c.sa[1] = na == 1 ? 0.0 : 0.5;
+    c.jb[0] = r.seg;
+    c.jb[1] = r.seg + 1;
+    c.pb[0] = 1.0 - r.t;
+    c.pb[1] = r.t;
+    const Mat3 nnt = nn * nn.transpose();
+    c.b = (kc + damping / dt) * nnt + (cf / dt) * (Mat3::Identity() - nnt);
+    c.n = nn;
+    c.f0 = f0 * nn;
+    c.k_dt = kc * dt;
+    c.joint = true;
+  };
+  for (int i = sp.k; i < n; ++i) {
     if (!(w.contact_k[i] > 0.0) || rec[i].outer < 0 || !(w.samples[i].contact_stiffness > 0.0))
       continue;
-    react(cm, cs, cw, k, rec[i], w.contact_n[i], s.v[i], w.contact_f0[i], w.contact_k[i] * dt,
-          w.contact_d[i], w.friction_c[i], m.ei[i], mpl[i], ea[i]);
+    add(rec[i], 1, i, w.contact_n[i], w.contact_f0[i], w.contact_k[i], w.contact_d[i],
+        w.friction_c[i]);
   }
-  for (int e = kf; e + 1 < n; ++e) {
+  for (int e = sp.k; e + 1 < n; ++e) {
     const CoaxialContactRecord& r = rec[n + e];
     if (!(w.mid_k[e] > 0.0) || r.outer < 0 || !(w.samples_mid[e].contact_stiffness > 0.0)) continue;
-    react(cm, cs, cw, k, r, w.mid_n[e], 0.5 * (s.v[e] + s.v[e + 1]), w.mid_f0[e], w.mid_k[e] * dt,
-          w.mid_d[e], w.mid_cf[e], 0.5 * (m.ei[e] + m.ei[e + 1]), 0.5 * (mpl[e] + mpl[e + 1]),
-          0.5 * (ea[e] + ea[e + 1]));
+    add(r, 2, e, w.mid_n[e], w.mid_f0[e], w.mid_k[e], w.mid_d[e], w.mid_cf[e]);
+  }
+}
+
+// every free node of the set in order of path length from the access point (ties: outer
+// first), and each joint node's first coupled one (the profile of the lower triangle)
+void order_nodes(const CoaxialModel& cm, CoaxialWorkspace& cw,
+                 std::span<const detail::SplitStep> sp) noexcept {
+  const int nk = cm.size();
+  std::array<int, kMaxSetInstruments> next{};
+  int g = 0;
+  for (int k = 0; k < nk; ++k) {
+    std::fill(cw.global[k].begin(), cw.global[k].end(), -1);
+    next[k] = sp[k].k;
+  }
+  for (;;) {
+    int best = -1;
+    double a_best = 0.0;
+    for (int k = 0; k < nk; ++k) {
+      const Model& m = cm.models[k];
+      if (next[k] >= m.n_nodes) continue;
+      const double a = sp[k].q - m.u[next[k]];
+      if (best < 0 || a < a_best) {
+        best = k;
+        a_best = a;
+      }
+    }
+    if (best < 0) break;
+    cw.global[best][next[best]] = g;
+    cw.g_inst[g] = best;
+    cw.g_node[g] = next[best];
+    ++next[best];
+    ++g;
+  }
+  cw.g_inst[g] = -1;  // end mark
+  for (int j = 0; j < g; ++j) {
+    // a rod's own band: its nodes i - 1 and i - 2
+    const int k = cw.g_inst[j];
+    const int i = cw.g_node[j];
+    int first = j;
+    for (const int d : {1, 2}) {
+      if (i - d >= sp[k].k) first = std::min(first, cw.global[k][i - d]);
+    }
+    cw.g_first[j] = first;
+  }
+}
+
+// joint index count (the end mark of order_nodes)
+int joint_count(const CoaxialWorkspace& cw) noexcept {
+  int g = 0;
+  while (cw.g_inst[g] >= 0) ++g;
+  return g;
+}
+
+// the element's joint nodes: inner ones, then outer ones (-1: none)
+inline void coupling_nodes(const CoaxialWorkspace& cw, const CoaxialCoupling& c,
+                           std::array<int, 4>& g) noexcept {
+  g[0] = cw.global[c.inner][c.ia[0]];
+  g[1] = c.na == 2 ? cw.global[c.inner][c.ia[1]] : -1;
+  g[2] = cw.global[c.outer][c.jb[0]];
+  g[3] = cw.global[c.outer][c.jb[1]];
+}
+
+// the profile entry (r, col) with col <= r, inside the profile
+inline double& sky_at(CoaxialWorkspace& cw, int r, int col) noexcept {
+  const int f = 3 * cw.g_first[r / 3];
+  return cw.sky[static_cast<std::size_t>(cw.row_off[r] + (col - f))];
+}
+
+// adds the 3x3 block blk at joint nodes (gr, gc), gr >= gc (the lower triangle; for gr == gc
+// its lower triangle)
+inline void add_block(CoaxialWorkspace& cw, int gr, int gc, const Mat3& blk) noexcept {
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      if (gr == gc && b > a) continue;
+      sky_at(cw, 3 * gr + a, 3 * gc + b) += blk(a, b);
+    }
+  }
+}
+
+// L L^T of the profile in place (rows stored contiguously from their first column); false when
+// a pivot is not positive
+bool sky_cholesky(CoaxialWorkspace& cw, int nr) noexcept {
+  for (int r = 0; r < nr; ++r) {
+    const int fr = 3 * cw.g_first[r / 3];
+    double* row_r = cw.sky.data() + cw.row_off[r] - fr;  // index by column
+    for (int col = fr; col <= r; ++col) {
+      const int fc = 3 * cw.g_first[col / 3];
+      const double* row_c = cw.sky.data() + cw.row_off[col] - fc;
+      const int lo = std::max(fr, fc);
+      double sum = row_r[col];
+      for (int p = lo; p < col; ++p) sum -= row_r[p] * row_c[p];
+      if (col < r) {
+        row_r[col] = sum / row_c[col];
+      } else {
+        if (!(sum > 0.0)) return false;
+        row_r[col] = std::sqrt(sum);
+      }
+    }
+  }
+  return true;
+}
+
+void sky_solve(CoaxialWorkspace& cw, int nr) noexcept {
+  double* x = cw.rhs.data();
+  for (int r = 0; r < nr; ++r) {
+    const int fr = 3 * cw.g_first[r / 3];
+    const double* row = cw.sky.data() + cw.row_off[r] - fr;
+    double sum = x[r];
+    for (int p = fr; p < r; ++p) sum -= row[p] * x[p];
+    x[r] = sum / row[r];
+  }
+  for (int r = nr - 1; r >= 0; --r) {
+    const int fr = 3 * cw.g_first[r / 3];
+    const double* row = cw.sky.data() + cw.row_off[r] - fr;
+    x[r] /= row[r];
+    const double xr = x[r];
+    for (int p = fr; p < r; ++p) x[p] -= row[p] * xr;
+  }
+}
+
+// the velocity a coupling's weights give from the increments dx of rod k at nodes idx
+inline Vec3 weighted_dx(const Workspace& w, const int* idx, const double* wt, int cnt) noexcept {
+  Vec3 v = Vec3::Zero();
+  for (int p = 0; p < cnt; ++p) {
+    v += wt[p] * Vec3(w.dx[3 * idx[p]], w.dx[3 * idx[p] + 1], w.dx[3 * idx[p] + 2]);
+  }
+  return v;
+}
+
+enum class JointSolve { kSolved, kTooWide, kNotPositive };
+
+// assembles the set's free rows as one system, solves it and writes each rod's w.dx
+JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
+                       std::span<detail::SplitStep> sp) noexcept {
+  const int nk = cm.size();
+  order_nodes(cm, cw, sp);
+  const int ng = joint_count(cw);
+  // couplings widen the profile; those too far apart are applied explicitly
+  for (int ci = 0; ci < cw.n_couplings; ++ci) {
+    CoaxialCoupling& c = cw.couplings[ci];
+    std::array<int, 4> g{};
+    coupling_nodes(cw, c, g);
+    int lo = ng, hi = -1;
+    for (const int x : g) {
+      if (x < 0) continue;
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    c.joint = lo <= hi && g[0] >= 0 && g[2] >= 0 && g[3] >= 0 && hi - lo < kMaxBandNodes;
+    if (!c.joint) continue;
+    for (const int x : g) {
+      if (x >= 0) cw.g_first[x] = std::min(cw.g_first[x], lo);
+    }
+  }
+  // row offsets
+  std::int64_t off = 0;
+  for (int r = 0; r < 3 * ng; ++r) {
+    cw.row_off[r] = off;
+    off += r - 3 * cw.g_first[r / 3] + 1;
+  }
+  if (off > static_cast<std::int64_t>(cw.sky.size())) return JointSolve::kTooWide;
+  std::fill(cw.sky.begin(), cw.sky.begin() + off, 0.0);
+  // each rod's band and right-hand side, its sheath's known increments eliminated
+  for (int k = 0; k < nk; ++k) {
+    const Model& m = cm.models[k];
+    Workspace& w = cw.w[k];
+    const int n = m.n_nodes;
+    const int kf = sp[k].k;
+    if (kf >= n) continue;
+    const detail::BlockBand a{w.band.data(), n};
+    auto rhs = [&](int i) { return Eigen::Map<Vec3>(w.rhs.data() + 3 * i); };
+    auto dx = [&](int i) { return Eigen::Map<const Vec3>(w.dx.data() + 3 * i); };
+    if (kf >= 1) rhs(kf).noalias() -= a.b(kf - 1) * dx(kf - 1);
+    if (kf >= 2) rhs(kf) -= a.c(kf - 2).cwiseProduct(dx(kf - 2));
+    if (kf >= 1 && kf + 1 < n) rhs(kf + 1) -= a.c(kf - 1).cwiseProduct(dx(kf - 1));
+    const std::vector<std::int32_t>& gl = cw.global[k];
+    for (int i = kf; i < n; ++i) {
+      const int gi = gl[i];
+      add_block(cw, gi, gi, a.d(i));
+      if (i + 1 < n) add_block(cw, gl[i + 1], gi, a.b(i));
+      if (i + 2 < n) add_block(cw, gl[i + 2], gi, Mat3(a.c(i).asDiagonal()));
+      for (int c = 0; c < 3; ++c) cw.rhs[3 * gi + c] = w.rhs[3 * i + c];
+    }
+  }
+  // the couplings: the outer's segment joins the element's block (the inner's own share is in
+  // its matrix already), its start-of-step spring reacts on the outer, and the wall velocity's
+  // share of the inner's right-hand side is now the outer's unknown increment
+  for (int ci = 0; ci < cw.n_couplings; ++ci) {
+    const CoaxialCoupling& c = cw.couplings[ci];
+    const Workspace& wi = cw.w[c.inner];
+    for (int q = 0; q < 2; ++q) {
+      const int go = cw.global[c.outer][c.jb[q]];
+      if (go < 0) continue;
+      for (int c3 = 0; c3 < 3; ++c3) cw.rhs[3 * go + c3] -= c.pb[q] * c.f0[c3];
+    }
+    if (!c.joint) continue;
+    // the inner's right-hand side held (D n n^T + c_f (I - n n^T)) v_wall: the joint matrix
+    // carries it through the outer's increments instead
+    const Vec3& vw =
+        c.na == 1 ? wi.samples[c.ia[0]].wall_velocity : wi.samples_mid[c.ia[0]].wall_velocity;
+    const Mat3 bw = c.b - (c.k_dt / cm.models[c.inner].spec.dt) * (c.n * c.n.transpose());
+    const Vec3 f_wall = bw * vw * cm.models[c.inner].spec.dt;
+    for (int p = 0; p < c.na; ++p) {
+      const int gi = cw.global[c.inner][c.ia[p]];
+      for (int c3 = 0; c3 < 3; ++c3) cw.rhs[3 * gi + c3] -= c.sa[p] * f_wall[c3];
+    }
+    for (int q = 0; q < 2; ++q) {
+      const int go = cw.global[c.outer][c.jb[q]];
+      for (int q2 = 0; q2 <= q; ++q2) {
+        const int go2 = cw.global[c.outer][c.jb[q2]];
+        add_block(cw, go, go2, (c.pb[q] * c.pb[q2]) * c.b);
+      }
+      for (int p = 0; p < c.na; ++p) {
+        const int gi = cw.global[c.inner][c.ia[p]];
+        const Mat3 blk = (-c.sa[p] * c.pb[q]) * c.b;
+        if (gi > go) {
+          add_block(cw, gi, go, blk);
+        } else {
+          add_block(cw, go, gi, blk);  // symmetric: B^T == B
+        }
+      }
+    }
+  }
+  if (!sky_cholesky(cw, 3 * ng)) return JointSolve::kNotPositive;
+  sky_solve(cw, 3 * ng);
+  for (int g = 0; g < ng; ++g) {
+    Workspace& w = cw.w[cw.g_inst[g]];
+    const int i = cw.g_node[g];
+    for (int c3 = 0; c3 < 3; ++c3) w.dx[3 * i + c3] = cw.rhs[3 * g + c3];
+  }
+  return JointSolve::kSolved;
+}
+
+// the solve failed to fit: each rod alone, every coupling explicit (the outer feels the inner's
+// start-of-step spring, the inner the outer's wall moving at its start-of-step velocity)
+bool solve_separately(const CoaxialModel& cm, CoaxialWorkspace& cw,
+                      std::span<detail::SplitStep> sp) noexcept {
+  for (int ci = 0; ci < cw.n_couplings; ++ci) {
+    CoaxialCoupling& c = cw.couplings[ci];
+    c.joint = false;
+    Workspace& wo = cw.w[c.outer];
+    for (int q = 0; q < 2; ++q) {
+      for (int c3 = 0; c3 < 3; ++c3) wo.rhs[3 * c.jb[q] + c3] -= c.pb[q] * c.f0[c3];
+    }
+  }
+  bool ok = true;
+  for (int k = 0; k < cm.size(); ++k) {
+    const Model& m = cm.models[k];
+    Workspace& w = cw.w[k];
+    const int n = m.n_nodes;
+    const int kf = sp[k].k;
+    if (kf >= n) continue;
+    const detail::BlockBand a{w.band.data(), n};
+    auto rhs = [&](int i) { return Eigen::Map<Vec3>(w.rhs.data() + 3 * i); };
+    auto dx = [&](int i) { return Eigen::Map<const Vec3>(w.dx.data() + 3 * i); };
+    if (kf >= 1) rhs(kf).noalias() -= a.b(kf - 1) * dx(kf - 1);
+    if (kf >= 2) rhs(kf) -= a.c(kf - 2).cwiseProduct(dx(kf - 2));
+    if (kf >= 1 && kf + 1 < n) rhs(kf + 1) -= a.c(kf - 1).cwiseProduct(dx(kf - 1));
+    const detail::BlockBand af{a.node(kf), n - kf};
+    if (!detail::block_ldlt(af)) {
+      ok = false;
+      continue;
+    }
+    detail::block_ldlt_solve(af, w.rhs.data() + 3 * kf);
+    std::copy(w.rhs.begin() + 3 * kf, w.rhs.end(), w.dx.begin() + 3 * kf);
+  }
+  return ok;
+}
+
+// after the solve: the force each coupling applied (the inner's element law on the relative
+// motion) onto the outer's nodes, and the inner's element data made to report it
+void apply_couplings(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace& cw) noexcept {
+  for (int ci = 0; ci < cw.n_couplings; ++ci) {
+    const CoaxialCoupling& c = cw.couplings[ci];
+    const double dt = cm.models[c.inner].spec.dt;
+    Workspace& wi = cw.w[c.inner];
+    const Workspace& wo = cw.w[c.outer];
+    const Vec3 dxi = weighted_dx(wi, c.ia, c.sa, c.na);
+    LumenSample& ls = c.na == 1 ? wi.samples[c.ia[0]] : wi.samples_mid[c.ia[0]];
+    Vec3 f;  // [N] on the inner rod
+    if (c.joint) {
+      const Vec3 dxo = weighted_dx(wo, c.jb, c.pb, 2);
+      f = c.f0 - c.b * (dxi - dxo);
+      // the inner's report reads the spring's increment and the wall's velocity: the outer's
+      // new one, and the increment of the relative motion
+      const Vec3 vo = dxo / dt;
+      ls.wall_velocity = vo;
+      ls.clearance -= c.n.dot(dxo);
+      double& f0 = c.na == 1 ? wi.contact_f0[c.ia[0]] : wi.mid_f0[c.ia[0]];
+      f0 += c.k_dt * c.n.dot(vo);
+    } else {
+      const Mat3 bw = c.b - (c.k_dt / dt) * (c.n * c.n.transpose());
+      f = c.f0 - c.b * dxi + bw * ls.wall_velocity * dt;
+    }
+    State& so = cs.s[c.outer];
+    // the explicit ones gave the outer only their start-of-step spring
+    const Vec3 on_outer = c.joint ? Vec3(-f) : Vec3(-c.f0);
+    so.f_applied[c.jb[0]] += c.pb[0] * on_outer;
+    so.f_applied[c.jb[1]] += c.pb[1] * on_outer;
+    const double fn = c.n.dot(f);
+    DeviceContactReport& dr = cs.device[c.inner];
+    dr.f_normal += std::max(0.0, fn);
+    dr.f_friction += (f - fn * c.n).norm();
+    ++dr.contacts;
+    cs.device[c.outer].f_reaction += on_outer.norm();
   }
 }
 
@@ -356,49 +653,36 @@ void collect_reaction(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace
 void step(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace& cw,
           std::span<const DeviceInput> inputs) noexcept {
   const int nk = cm.size();
-  for (int k = 0; k < nk; ++k) {
-    std::fill(cw.raw[k].begin(), cw.raw[k].end(), Vec3::Zero());
-    std::fill(cw.raw_friction[k].begin(), cw.raw_friction[k].end(), Vec3::Zero());
-    std::fill(cw.ratio[k].begin(), cw.ratio[k].end(), 0.0);
-    std::fill(cw.ratio_friction[k].begin(), cw.ratio_friction[k].end(), 0.0);
-    cs.device[k] = DeviceContactReport{};
-  }
+  std::array<detail::SplitStep, kMaxSetInstruments> sp{};
+  cw.n_couplings = 0;
   for (int k = 0; k < nk; ++k) {
     const Model& m = cm.models[k];
     State& s = cs.s[k];
     const int n = m.n_nodes;
     const DeviceInput in = k < static_cast<int>(inputs.size()) ? inputs[k] : s.input;
-    double fr = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const Vec3 r = cs.reaction[k][i] + cs.reaction_friction[k][i];
-      s.f_applied[i] = cs.f_user[k][i] + r;
-      fr += r.norm();
-    }
-    cs.device[k].f_reaction = fr;
+    cs.device[k] = DeviceContactReport{};
+    for (int i = 0; i < n; ++i) s.f_applied[i] = cs.f_user[k][i];
+    cw.insertion[k] = accepted_insertion(m, s, in);
     if (k > 0) {
       // the hints carry element ids to the composite lumen (its own hints live in the state)
       for (int i = 0; i < n; ++i) s.hints[i] = i;
       for (int e = 0; e + 1 < n; ++e) s.hints_mid[e] = n + e;
-      cm.lumens[k]->bind(&cm, &cs, &cw, accepted_insertion(m, s, in));
+      cm.lumens[k]->bind(&cm, &cs, &cw, cw.insertion[k]);
     }
-    step(m, s, cw.w[k], in);
+    detail::step_before_solve(m, s, cw.w[k], in, sp[k]);
     if (k > 0) {
       cm.lumens[k]->bind(nullptr, nullptr, nullptr, 0.0);
-      collect_reaction(cm, cs, cw, k);
+      collect_couplings(cm, cs, cw, k, sp[k]);
     }
   }
-  // under-relaxed reaction onto the outer rods, for their next step
-  for (int k = 0; k + 1 < nk; ++k) {
-    for (std::size_t i = 0; i < cs.reaction[k].size(); ++i) {
-      if (cw.ratio[k][i] > 0.0) cs.omega[k][i] = 1.0 / (1.0 + kNormalSafety * cw.ratio[k][i]);
-      if (cw.ratio_friction[k][i] > 0.0)
-        cs.omega_friction[k][i] = 1.0 / (1.0 + kFrictionSafety * cw.ratio_friction[k][i]);
-      const double om = cs.omega[k][i];
-      const double of = cs.omega_friction[k][i];
-      cs.reaction[k][i] = (1.0 - om) * cs.reaction[k][i] + om * cw.raw[k][i];
-      cs.reaction_friction[k][i] =
-          (1.0 - of) * cs.reaction_friction[k][i] + of * cw.raw_friction[k][i];
-    }
+  const std::span<detail::SplitStep> sps(sp.data(), static_cast<std::size_t>(nk));
+  const JointSolve js = solve_joint(cm, cw, sps);
+  bool ok = js == JointSolve::kSolved;
+  if (js == JointSolve::kTooWide) ok = solve_separately(cm, cw, sps);
+  if (ok) apply_couplings(cm, cs, cw);
+  for (int k = 0; k < nk; ++k) {
+    sp[k].ok = sp[k].ok && ok;
+    detail::step_after_solve(cm.models[k], cs.s[k], cw.w[k], sp[k]);
   }
 }
 

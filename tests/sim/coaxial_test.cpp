@@ -79,8 +79,7 @@ ModelSpec free_space_base() {
   return base;
 }
 
-// not met yet (docs/physics.md §8 "Validation"): kept to be enabled when it holds
-TEST(Coaxial, DISABLED_StiffWireStraightensTheCatheterTipByTheStiffnessRatio) {
+TEST(Coaxial, StiffWireStraightensTheCatheterTipByTheStiffnessRatio) {
   // a straight wire of EI_w inside a catheter of EI_c with a rest angle theta over its bend: with
   // (nearly) no clearance both take the curvature of the combined beam, EI_c kappa_c /
   // (EI_c + EI_w), so the tip angle is theta EI_c / (EI_c + EI_w). Then pulling the wire back

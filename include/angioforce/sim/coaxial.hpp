@@ -96,33 +96,49 @@ struct DeviceContactReport {
 /// reports) plus the coupling.
 struct CoaxialState {
   std::vector<State> s;  ///< state/output per instrument, outer first
-  /// [N] input: user-applied force per node of instrument k (s[k].f_applied is this plus the
-  /// reaction of the inner instruments, set by each step)
+  /// [N] input: user-applied force per node of instrument k (after a step, s[k].f_applied is this
+  /// plus the force the inner instruments' contact applied to it in that step)
   std::vector<std::vector<Vec3>> f_user;
-  /// [N] state: relaxed reaction on instrument k, normal part (the inner rods' contact springs
-  /// and dampers) and friction part, each relaxed by its own factor per node
-  std::vector<std::vector<Vec3>> reaction;
-  std::vector<std::vector<Vec3>> reaction_friction;
-  std::vector<std::vector<double>> omega;           ///< [-] state: normal part's factor per node
-  std::vector<std::vector<double>> omega_friction;  ///< [-] state: friction part's factor
   std::vector<std::vector<CoaxialContactRecord>> records;  ///< state: per element of k
   std::vector<std::vector<std::int32_t>> vessel_hints;     ///< state: per element of k
   std::vector<DeviceContactReport> device;                 ///< output: per instrument
 };
 
+/// One contact element of an inner rod against an outer one's lumen, linearized for the joint
+/// solve of the set (internal to the coaxial step).
+struct CoaxialCoupling {
+  int inner = 0, outer = 0;   ///< instrument indices
+  int na = 0;                 ///< inner nodes: 1 (a node) or 2 (an edge's midpoint)
+  int ia[2] = {0, 0};         ///< inner nodes
+  double sa[2] = {0.0, 0.0};  ///< [-] their weights
+  int jb[2] = {0, 0};         ///< outer nodes (a segment)
+  double pb[2] = {0.0, 0.0};  ///< [-] their weights
+  Mat3 b = Mat3::Zero();      ///< [N/m] (K + D/dt) n n^T + c_f/dt (I - n n^T)
+  Vec3 f0 = Vec3::Zero();     ///< [N] start-of-step spring force on the inner rod
+  Vec3 n = Vec3::Zero();      ///< [-] wall normal (toward the outer's axis)
+  double k_dt = 0.0;          ///< [N s/m] K dt
+  bool joint = true;          ///< false: outside the joint band, applied explicitly
+};
+
 /// Scratch memory of a set, allocated once.
 struct CoaxialWorkspace {
   std::vector<Workspace> w;
-  std::vector<std::vector<Vec3>> raw;           ///< [N] this step's normal reaction on k
-  std::vector<std::vector<Vec3>> raw_friction;  ///< [N] this step's friction reaction on k
-  std::vector<std::vector<double>> ratio;       ///< [-] largest bending/mass ratio at node i of k
-  std::vector<std::vector<double>> ratio_friction;  ///< [-] largest axial/mass ratio there
-  std::vector<Vec3> q_pts;  ///< vessel queries of the outside points, packed
+  std::vector<double> insertion;  ///< [m] accepted insertion of instrument k this step
+  std::vector<Vec3> q_pts;        ///< vessel queries of the outside points, packed
   std::vector<LumenSample> q_out;
   std::vector<std::int32_t> q_hint;
   std::vector<std::int32_t> q_index;
+  // the joint solve: every free node of the set in order of path length from the access point,
+  // one symmetric profile (skyline) matrix over their positions (docs/physics.md §8)
+  std::vector<std::vector<std::int32_t>> global;  ///< [k][i]: joint index of node i of k, or -1
+  std::vector<std::int32_t> g_inst, g_node;       ///< instrument and node of joint index g
+  std::vector<std::int32_t> g_first;              ///< first joint node coupled to g
+  std::vector<std::int64_t> row_off;              ///< start of scalar row r in `sky`
+  std::vector<double> sky;                        ///< rows of the lower triangle's profile
+  std::vector<double> rhs;                        ///< [N] right-hand side, then dx [m]
+  std::vector<CoaxialCoupling> couplings;
+  int n_couplings = 0;
 };
-
 CoaxialState make_coaxial_state(const CoaxialModel& m);
 CoaxialWorkspace make_coaxial_workspace(const CoaxialModel& m);
 
