@@ -25,6 +25,13 @@ namespace {
 // tests: the nearest place on the outer lies at the same path length)
 constexpr int kMaxBandNodes = 24;
 
+// the friction between devices is linearized at the sliding speed; when the joint solve's speed
+// changes a coefficient by more than this fraction, it is solved again with the new ones, at
+// most kFrictionSolves times in all (a wire pulled from rest at 0.1 m/s would otherwise be held
+// by the stick regime's coefficient mu F / v0 for a step, 1000 times mu F)
+constexpr double kFrictionChange = 0.1;
+constexpr int kJointSolves = 6;
+
 // accepted insertion of a step's input, as accept_input in step.cpp decides it
 double accepted_insertion(const Model& m, const State& s, const DeviceInput& in) noexcept {
   const bool ok = std::isfinite(in.insertion) && std::isfinite(in.rotation) &&
@@ -309,8 +316,10 @@ void collect_couplings(const CoaxialModel& cm, const CoaxialState& cs, CoaxialWo
   const int n = m.n_nodes;
   const double dt = m.spec.dt;
   const std::vector<CoaxialContactRecord>& rec = cs.records[k];
+  const State& s = cs.s[k];
   auto add = [&](const CoaxialContactRecord& r, int na, int i0, const Vec3& nn, double f0,
-                 double kc, double damping, double cf) {
+                 double kc, double damping, double cf, double r_spin, double omega) {
+    const double spin2 = (r_spin * omega) * (r_spin * omega);
     CoaxialCoupling& c = cw.couplings[cw.n_couplings++];
     c.inner = k;
     c.outer = r.outer;
@@ -324,22 +333,56 @@ void collect_couplings(const CoaxialModel& cm, const CoaxialState& cs, CoaxialWo
     c.pb[0] = 1.0 - r.t;
     c.pb[1] = r.t;
     const Mat3 nnt = nn * nn.transpose();
-    c.b = (kc + damping / dt) * nnt + (cf / dt) * (Mat3::Identity() - nnt);
+    c.b0 = (kc + damping / dt) * nnt + (cf / dt) * (Mat3::Identity() - nnt);
+    c.cf0 = cf;
+    c.cf = cf;
+    c.mu = cm.spec.device.mu;
+    c.spin2 = spin2;
     c.n = nn;
     c.f0 = f0 * nn;
     c.k_dt = kc * dt;
     c.joint = true;
+    c.own = true;
+    c.active = true;
+    c.gap0 = 0.0;
+    return &c;
+  };
+  // an element inside the outer's lumen but not touching its wall at the start of the step: a
+  // candidate the joint solve switches on when it would end the step in the wall
+  auto candidate = [&](const CoaxialContactRecord& r, int na, int i0, const LumenSample& ls,
+                       double r_el, double len, double omega) {
+    const double gap0 = r_el - ls.clearance;  // [m] deformation at the start (<= 0)
+    CoaxialCoupling* c =
+        add(r, na, i0, ls.n_wall, 0.0, ls.contact_stiffness * len, 0.0, 0.0, r_el, omega);
+    c->own = false;
+    c->active = false;
+    c->gap0 = gap0;
+    c->f0 = (c->k_dt / dt) * gap0 * ls.n_wall;  // the spring's (negative) value: K gap0 n
   };
   for (int i = sp.k; i < n; ++i) {
-    if (!(w.contact_k[i] > 0.0) || rec[i].outer < 0 || !(w.samples[i].contact_stiffness > 0.0))
+    if (rec[i].outer < 0 || !(w.samples[i].contact_stiffness > 0.0)) continue;
+    if (!(w.contact_k[i] > 0.0)) {
+      double len = (i + 1 < n ? m.edge_len[i] / 6.0 : 0.0);
+      len += (i > sp.k ? m.edge_len[i - 1] / 6.0 : 0.5 * m.edge_len[i - 1]);
+      candidate(rec[i], 1, i, w.samples[i], m.radius[i], len,
+                0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(n - 2, i)]));
       continue;
+    }
     add(rec[i], 1, i, w.contact_n[i], w.contact_f0[i], w.contact_k[i], w.contact_d[i],
-        w.friction_c[i]);
+        w.friction_c[i], m.radius[i],
+        0.5 * (s.twist_rate[std::max(0, i - 1)] + s.twist_rate[std::min(n - 2, i)]));
   }
   for (int e = sp.k; e + 1 < n; ++e) {
     const CoaxialContactRecord& r = rec[n + e];
-    if (!(w.mid_k[e] > 0.0) || r.outer < 0 || !(w.samples_mid[e].contact_stiffness > 0.0)) continue;
-    add(r, 2, e, w.mid_n[e], w.mid_f0[e], w.mid_k[e], w.mid_d[e], w.mid_cf[e]);
+    if (r.outer < 0 || !(w.samples_mid[e].contact_stiffness > 0.0)) continue;
+    if (!(w.mid_k[e] > 0.0)) {
+      if (w.samples_mid[e].clearance > 1e29) continue;  // not queried: far from any wall
+      candidate(r, 2, e, w.samples_mid[e], 0.5 * (m.radius[e] + m.radius[e + 1]),
+                4.0 * m.edge_len[e] / 6.0, s.twist_rate[e]);
+      continue;
+    }
+    add(r, 2, e, w.mid_n[e], w.mid_f0[e], w.mid_k[e], w.mid_d[e], w.mid_cf[e],
+        0.5 * (m.radius[e] + m.radius[e + 1]), s.twist_rate[e]);
   }
 }
 
@@ -471,12 +514,11 @@ inline Vec3 weighted_dx(const Workspace& w, const int* idx, const double* wt, in
 
 enum class JointSolve { kSolved, kTooWide, kNotPositive };
 
-// assembles the set's free rows as one system, solves it and writes each rod's w.dx
-JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
-                       std::span<detail::SplitStep> sp) noexcept {
-  const int nk = cm.size();
+// the profile of the set's joint matrix: its order, each row's first column, the storage
+bool plan_joint(const CoaxialModel& cm, CoaxialWorkspace& cw, std::span<const detail::SplitStep> sp,
+                int& ng) noexcept {
   order_nodes(cm, cw, sp);
-  const int ng = joint_count(cw);
+  ng = joint_count(cw);
   // couplings widen the profile; those too far apart are applied explicitly
   for (int ci = 0; ci < cw.n_couplings; ++ci) {
     CoaxialCoupling& c = cw.couplings[ci];
@@ -494,14 +536,21 @@ JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
       if (x >= 0) cw.g_first[x] = std::min(cw.g_first[x], lo);
     }
   }
-  // row offsets
   std::int64_t off = 0;
   for (int r = 0; r < 3 * ng; ++r) {
     cw.row_off[r] = off;
     off += r - 3 * cw.g_first[r / 3] + 1;
   }
-  if (off > static_cast<std::int64_t>(cw.sky.size())) return JointSolve::kTooWide;
-  std::fill(cw.sky.begin(), cw.sky.begin() + off, 0.0);
+  cw.sky_used = off;
+  return off <= static_cast<std::int64_t>(cw.sky.size());
+}
+
+// the joint matrix and right-hand side from each rod's band and the couplings (with their
+// current friction coefficient)
+void assemble_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
+                    std::span<const detail::SplitStep> sp) noexcept {
+  const int nk = cm.size();
+  std::fill(cw.sky.begin(), cw.sky.begin() + cw.sky_used, 0.0);
   // each rod's band and right-hand side, its sheath's known increments eliminated
   for (int k = 0; k < nk; ++k) {
     const Model& m = cm.models[k];
@@ -510,11 +559,6 @@ JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
     const int kf = sp[k].k;
     if (kf >= n) continue;
     const detail::BlockBand a{w.band.data(), n};
-    auto rhs = [&](int i) { return Eigen::Map<Vec3>(w.rhs.data() + 3 * i); };
-    auto dx = [&](int i) { return Eigen::Map<const Vec3>(w.dx.data() + 3 * i); };
-    if (kf >= 1) rhs(kf).noalias() -= a.b(kf - 1) * dx(kf - 1);
-    if (kf >= 2) rhs(kf) -= a.c(kf - 2).cwiseProduct(dx(kf - 2));
-    if (kf >= 1 && kf + 1 < n) rhs(kf + 1) -= a.c(kf - 1).cwiseProduct(dx(kf - 1));
     const std::vector<std::int32_t>& gl = cw.global[k];
     for (int i = kf; i < n; ++i) {
       const int gi = gl[i];
@@ -523,38 +567,53 @@ JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
       if (i + 2 < n) add_block(cw, gl[i + 2], gi, Mat3(a.c(i).asDiagonal()));
       for (int c = 0; c < 3; ++c) cw.rhs[3 * gi + c] = w.rhs[3 * i + c];
     }
+    auto rhs = [&](int i) { return Eigen::Map<Vec3>(cw.rhs.data() + 3 * gl[i]); };
+    auto dx = [&](int i) { return Eigen::Map<const Vec3>(w.dx.data() + 3 * i); };
+    if (kf >= 1) rhs(kf).noalias() -= a.b(kf - 1) * dx(kf - 1);
+    if (kf >= 2) rhs(kf) -= a.c(kf - 2).cwiseProduct(dx(kf - 2));
+    if (kf >= 1 && kf + 1 < n) rhs(kf + 1) -= a.c(kf - 1).cwiseProduct(dx(kf - 1));
   }
   // the couplings: the outer's segment joins the element's block (the inner's own share is in
   // its matrix already), its start-of-step spring reacts on the outer, and the wall velocity's
   // share of the inner's right-hand side is now the outer's unknown increment
   for (int ci = 0; ci < cw.n_couplings; ++ci) {
     const CoaxialCoupling& c = cw.couplings[ci];
+    if (!c.active) continue;
     const Workspace& wi = cw.w[c.inner];
+    const double dt = cm.models[c.inner].spec.dt;
     for (int q = 0; q < 2; ++q) {
       const int go = cw.global[c.outer][c.jb[q]];
       if (go < 0) continue;
       for (int c3 = 0; c3 < 3; ++c3) cw.rhs[3 * go + c3] -= c.pb[q] * c.f0[c3];
     }
     if (!c.joint) continue;
-    // the inner's right-hand side held (D n n^T + c_f (I - n n^T)) v_wall: the joint matrix
-    // carries it through the outer's increments instead
+    const Mat3 nnt = c.n * c.n.transpose();
+    // the inner's right-hand side held (D n n^T + c_f (I - n n^T)) v_wall (its start-of-step
+    // coefficients): the joint matrix carries it through the outer's increments instead
     const Vec3& vw =
         c.na == 1 ? wi.samples[c.ia[0]].wall_velocity : wi.samples_mid[c.ia[0]].wall_velocity;
-    const Mat3 bw = c.b - (c.k_dt / cm.models[c.inner].spec.dt) * (c.n * c.n.transpose());
-    const Vec3 f_wall = bw * vw * cm.models[c.inner].spec.dt;
+    const Vec3 f_wall = c.own ? Vec3((c.b0 - (c.k_dt / dt) * nnt) * vw * dt) : Vec3(-c.f0);
+    const Mat3 b = c.block(dt);
+    // and its own block: the friction coefficient's change since the rod's assembly (a
+    // candidate's whole block: the rod's step did not see it)
+    const Mat3 db = c.own ? Mat3(((c.cf - c.cf0) / dt) * (Mat3::Identity() - nnt)) : b;
     for (int p = 0; p < c.na; ++p) {
       const int gi = cw.global[c.inner][c.ia[p]];
       for (int c3 = 0; c3 < 3; ++c3) cw.rhs[3 * gi + c3] -= c.sa[p] * f_wall[c3];
+      if (c.own && c.cf == c.cf0) continue;
+      for (int p2 = 0; p2 <= p; ++p2) {
+        add_block(cw, gi, cw.global[c.inner][c.ia[p2]], (c.sa[p] * c.sa[p2]) * db);
+      }
     }
     for (int q = 0; q < 2; ++q) {
       const int go = cw.global[c.outer][c.jb[q]];
       for (int q2 = 0; q2 <= q; ++q2) {
         const int go2 = cw.global[c.outer][c.jb[q2]];
-        add_block(cw, go, go2, (c.pb[q] * c.pb[q2]) * c.b);
+        add_block(cw, go, go2, (c.pb[q] * c.pb[q2]) * b);
       }
       for (int p = 0; p < c.na; ++p) {
         const int gi = cw.global[c.inner][c.ia[p]];
-        const Mat3 blk = (-c.sa[p] * c.pb[q]) * c.b;
+        const Mat3 blk = (-c.sa[p] * c.pb[q]) * b;
         if (gi > go) {
           add_block(cw, gi, go, blk);
         } else {
@@ -563,12 +622,87 @@ JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
       }
     }
   }
-  if (!sky_cholesky(cw, 3 * ng)) return JointSolve::kNotPositive;
-  sky_solve(cw, 3 * ng);
-  for (int g = 0; g < ng; ++g) {
-    Workspace& w = cw.w[cw.g_inst[g]];
-    const int i = cw.g_node[g];
-    for (int c3 = 0; c3 < 3; ++c3) w.dx[3 * i + c3] = cw.rhs[3 * g + c3];
+}
+
+// after a solve: candidates that would end the step in the wall switch on, switched-on ones that
+// would pull switch off, and the regularized friction's coefficient mu F / sqrt(s^2 + v0^2) is
+// taken at the sliding speed s the solve gave; true when anything changed (a coefficient by more
+// than kFrictionChange), and only then are the changes kept
+bool revise_couplings(const CoaxialModel& cm, CoaxialWorkspace& cw) noexcept {
+  bool changed = false;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int ci = 0; ci < cw.n_couplings; ++ci) {
+      CoaxialCoupling& c = cw.couplings[ci];
+      if (!c.joint) continue;
+      const Model& mi = cm.models[c.inner];
+      const double dt = mi.spec.dt;
+      const Vec3 d =
+          weighted_dx(cw.w[c.inner], c.ia, c.sa, c.na) - weighted_dx(cw.w[c.outer], c.jb, c.pb, 2);
+      double fn = c.f0.norm();  // the step's normal force: start-of-step spring
+      if (!c.own) {
+        const double pen = c.gap0 - c.n.dot(d);  // [m] deformation at the end of the step
+        const bool on = pen > 0.0;
+        if (on != c.active) {
+          changed = true;
+          if (pass == 1) c.active = on;
+        }
+        fn = (c.k_dt / dt) * std::max(0.0, pen);
+      }
+      if (!c.active || !(c.mu > 0.0)) continue;
+      const Vec3 rel = d / dt;
+      const Vec3 vt = rel - c.n.dot(rel) * c.n;
+      const double v0 = mi.spec.forces.friction.stick_velocity;
+      const double ve = std::sqrt(vt.squaredNorm() + c.spin2 + v0 * v0);
+      const double cf = c.mu * fn / ve;
+      if (std::abs(cf - c.cf) > kFrictionChange * std::max(cf, c.cf)) changed = true;
+      if (pass == 1) c.cf = cf;
+    }
+    if (!changed) break;
+  }
+  return changed;
+}
+
+// assembles the set's free rows as one system, solves it and writes each rod's w.dx; the
+// friction's linearization is redone at the solved sliding speed until it settles
+JointSolve solve_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
+                       std::span<detail::SplitStep> sp) noexcept {
+  int ng = 0;
+  if (!plan_joint(cm, cw, sp, ng)) return JointSolve::kTooWide;
+  for (int it = 0;; ++it) {
+    assemble_joint(cm, cw, sp);
+    if (!sky_cholesky(cw, 3 * ng)) return JointSolve::kNotPositive;
+    sky_solve(cw, 3 * ng);
+    for (int g = 0; g < ng; ++g) {
+      Workspace& w = cw.w[cw.g_inst[g]];
+      const int i = cw.g_node[g];
+      for (int c3 = 0; c3 < 3; ++c3) w.dx[3 * i + c3] = cw.rhs[3 * g + c3];
+    }
+    if (it + 1 >= kJointSolves || !revise_couplings(cm, cw)) break;
+  }
+  // the inner rods' elements carry the coefficient the solve used (integration, twist, report)
+  for (int ci = 0; ci < cw.n_couplings; ++ci) {
+    const CoaxialCoupling& c = cw.couplings[ci];
+    if (!c.joint || !c.active) continue;
+    Workspace& wi = cw.w[c.inner];
+    if (c.na == 1) {
+      const int i = c.ia[0];
+      wi.friction_c[i] = c.cf;
+      if (!c.own) {
+        wi.contact_k[i] = c.k_dt / cm.models[c.inner].spec.dt;
+        wi.contact_n[i] = c.n;
+        wi.contact_f0[i] = c.n.dot(c.f0);
+        wi.contact_d[i] = 0.0;
+      }
+    } else {
+      const int e = c.ia[0];
+      wi.mid_cf[e] = c.cf;
+      if (!c.own) {
+        wi.mid_k[e] = c.k_dt / cm.models[c.inner].spec.dt;
+        wi.mid_n[e] = c.n;
+        wi.mid_f0[e] = c.n.dot(c.f0);
+        wi.mid_d[e] = 0.0;
+      }
+    }
   }
   return JointSolve::kSolved;
 }
@@ -580,6 +714,7 @@ bool solve_separately(const CoaxialModel& cm, CoaxialWorkspace& cw,
   for (int ci = 0; ci < cw.n_couplings; ++ci) {
     CoaxialCoupling& c = cw.couplings[ci];
     c.joint = false;
+    if (!c.active) continue;
     Workspace& wo = cw.w[c.outer];
     for (int q = 0; q < 2; ++q) {
       for (int c3 = 0; c3 < 3; ++c3) wo.rhs[3 * c.jb[q] + c3] -= c.pb[q] * c.f0[c3];
@@ -614,6 +749,7 @@ bool solve_separately(const CoaxialModel& cm, CoaxialWorkspace& cw,
 void apply_couplings(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace& cw) noexcept {
   for (int ci = 0; ci < cw.n_couplings; ++ci) {
     const CoaxialCoupling& c = cw.couplings[ci];
+    if (!c.active) continue;
     const double dt = cm.models[c.inner].spec.dt;
     Workspace& wi = cw.w[c.inner];
     const Workspace& wo = cw.w[c.outer];
@@ -622,7 +758,7 @@ void apply_couplings(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace&
     Vec3 f;  // [N] on the inner rod
     if (c.joint) {
       const Vec3 dxo = weighted_dx(wo, c.jb, c.pb, 2);
-      f = c.f0 - c.b * (dxi - dxo);
+      f = c.f0 - c.block(dt) * (dxi - dxo);
       // the inner's report reads the spring's increment and the wall's velocity: the outer's
       // new one, and the increment of the relative motion
       const Vec3 vo = dxo / dt;
@@ -631,8 +767,8 @@ void apply_couplings(const CoaxialModel& cm, CoaxialState& cs, CoaxialWorkspace&
       double& f0 = c.na == 1 ? wi.contact_f0[c.ia[0]] : wi.mid_f0[c.ia[0]];
       f0 += c.k_dt * c.n.dot(vo);
     } else {
-      const Mat3 bw = c.b - (c.k_dt / dt) * (c.n * c.n.transpose());
-      f = c.f0 - c.b * dxi + bw * ls.wall_velocity * dt;
+      const Mat3 bw = c.b0 - (c.k_dt / dt) * (c.n * c.n.transpose());
+      f = c.f0 - c.b0 * dxi + bw * ls.wall_velocity * dt;
     }
     State& so = cs.s[c.outer];
     // the explicit ones gave the outer only their start-of-step spring

@@ -200,8 +200,7 @@ TEST(Coaxial, PullingAWireThroughACatheterInABendFollowsTheCapstanLaw) {
   }
 }
 
-// not met yet (docs/physics.md §8 "Validation"): kept to be enabled when it holds
-TEST(Coaxial, DISABLED_WireNeverTunnelsThroughTheCatheterWallAtClinicalSpeed) {
+TEST(Coaxial, WireNeverTunnelsThroughTheCatheterWallAtClinicalSpeed) {
   // 0.1 m/s relative speed: the wire's axis never leaves the catheter's lumen by more than the
   // wire's own radius (the wire surface never passes through the catheter's inner wall)
   const CapstanRun r = capstan_in_catheter(0.05, kPi / 2.0, 0.1);
@@ -271,8 +270,7 @@ TEST(Coaxial, TwoRunsAreBitIdenticalAndAStepAllocatesNothing) {
   EXPECT_GT(r1.back().instrument[0].contacts, 0);
 }
 
-// not met yet (docs/physics.md §8 "Validation"): kept to be enabled when it holds
-TEST(Coaxial, DISABLED_CatheterAdvancedOverAParkedWireFollowsItIntoTheBranch) {
+TEST(Coaxial, CatheterAdvancedOverAParkedWireFollowsItIntoTheBranch) {
   // the angled wire is steered into the left subclavian as in the shipped arch-angled-lsa.csv
   // (push to 0.50 m, turn -60 deg, push to 0.62 m) with the Cobra parked at 0.40 m in the
   // descending aorta, pushed 6 cm deeper and held; then the catheter is advanced over it

@@ -113,11 +113,24 @@ struct CoaxialCoupling {
   double sa[2] = {0.0, 0.0};  ///< [-] their weights
   int jb[2] = {0, 0};         ///< outer nodes (a segment)
   double pb[2] = {0.0, 0.0};  ///< [-] their weights
-  Mat3 b = Mat3::Zero();      ///< [N/m] (K + D/dt) n n^T + c_f/dt (I - n n^T)
+  Mat3 b0 = Mat3::Zero();     ///< [N/m] (K + D/dt) n n^T + c_f0/dt (I - n n^T), as assembled
+  double cf0 = 0.0;           ///< [N s/m] friction coefficient at the start-of-step sliding speed
+  double cf = 0.0;            ///< [N s/m] at the joint solve's sliding speed
+  double mu = 0.0;            ///< [-] friction coefficient between the devices
+  double spin2 = 0.0;         ///< [m^2/s^2] (r omega)^2 of the inner's surface spin
   Vec3 f0 = Vec3::Zero();     ///< [N] start-of-step spring force on the inner rod
   Vec3 n = Vec3::Zero();      ///< [-] wall normal (toward the outer's axis)
   double k_dt = 0.0;          ///< [N s/m] K dt
   bool joint = true;          ///< false: outside the joint band, applied explicitly
+  /// false: a candidate (inside the outer's lumen, clear of its wall at the start of the step),
+  /// not in the rod's own matrix; the joint solve switches it on when it would end in the wall
+  bool own = true;
+  bool active = true;  ///< false: a candidate not switched on
+  double gap0 = 0.0;   ///< [m] a candidate's deformation at the start of the step (<= 0)
+  /// [N/m] the element's block with the current friction coefficient
+  Mat3 block(double dt) const noexcept {
+    return b0 + ((cf - cf0) / dt) * (Mat3::Identity() - n * n.transpose());
+  }
 };
 
 /// Scratch memory of a set, allocated once.
@@ -136,6 +149,7 @@ struct CoaxialWorkspace {
   std::vector<std::int64_t> row_off;              ///< start of scalar row r in `sky`
   std::vector<double> sky;                        ///< rows of the lower triangle's profile
   std::vector<double> rhs;                        ///< [N] right-hand side, then dx [m]
+  std::int64_t sky_used = 0;                      ///< entries of `sky` in use this step
   std::vector<CoaxialCoupling> couplings;
   int n_couplings = 0;
 };
