@@ -1,7 +1,9 @@
-// Coaxial instrument sets (docs/physics.md §8): each instrument stepped by the single-rod step,
-// outer first (block Gauss-Seidel); an inner rod's lumen is composite (the outer rods' moving
-// centerlines over their covered length, the vessel beyond), and the inner contact's reaction is
-// applied to the outer rod, under-relaxed by the local stiffness ratio.
+// Coaxial instrument sets (docs/physics.md §8): each instrument runs the single-rod step's stages
+// up to its assembly; an inner rod's lumen is composite (the outer rods' centerlines over their
+// covered length, the vessel beyond); then the free rows of the whole set are solved as one
+// profile system in which each device contact couples the inner's nodes to the outer's segment
+// (with contacts switched on within the step and friction at the solved speed), and each rod
+// finishes its step.
 #include "angioforce/sim/coaxial.hpp"
 
 #include <algorithm>
@@ -25,11 +27,12 @@ namespace {
 // tests: the nearest place on the outer lies at the same path length)
 constexpr int kMaxBandNodes = 24;
 
-// the friction between devices is linearized at the sliding speed; when the joint solve's speed
-// changes a coefficient by more than this fraction, it is solved again with the new ones, at
-// most kFrictionSolves times in all (a wire pulled from rest at 0.1 m/s would otherwise be held
-// by the stick regime's coefficient mu F / v0 for a step, 1000 times mu F)
-constexpr double kFrictionChange = 0.1;
+// the friction between devices is linearized at the start-of-step sliding speed; where the joint
+// solve's speed makes that linear force exceed mu F by this factor, the coefficient is taken at
+// the solved speed and the set solved again (a wire pulled from rest at 0.1 m/s would otherwise
+// be held by the stick regime's coefficient mu F / v0 for a step: 1000 times mu F). The loop
+// (these and the contacts switched on or off) runs at most kJointSolves solves
+constexpr double kFrictionExcess = 10.0;
 constexpr int kJointSolves = 6;
 
 // accepted insertion of a step's input, as accept_input in step.cpp decides it
@@ -625,9 +628,9 @@ void assemble_joint(const CoaxialModel& cm, CoaxialWorkspace& cw,
 }
 
 // after a solve: candidates that would end the step in the wall switch on, switched-on ones that
-// would pull switch off, and the regularized friction's coefficient mu F / sqrt(s^2 + v0^2) is
-// taken at the sliding speed s the solve gave; true when anything changed (a coefficient by more
-// than kFrictionChange), and only then are the changes kept
+// would pull switch off, and where the linear friction force exceeds the Coulomb bound the
+// regularized coefficient mu F / sqrt(s^2 + v0^2) is taken at the sliding speed s the solve gave;
+// true when anything changed, and only then are the changes kept
 bool revise_couplings(const CoaxialModel& cm, CoaxialWorkspace& cw) noexcept {
   bool changed = false;
   for (int pass = 0; pass < 2; ++pass) {
@@ -653,9 +656,14 @@ bool revise_couplings(const CoaxialModel& cm, CoaxialWorkspace& cw) noexcept {
       const Vec3 vt = rel - c.n.dot(rel) * c.n;
       const double v0 = mi.spec.forces.friction.stick_velocity;
       const double ve = std::sqrt(vt.squaredNorm() + c.spin2 + v0 * v0);
-      const double cf = c.mu * fn / ve;
-      if (std::abs(cf - c.cf) > kFrictionChange * std::max(cf, c.cf)) changed = true;
-      if (pass == 1) c.cf = cf;
+      // redone only where the linearized force exceeds the Coulomb bound by kFrictionExcess:
+      // the coefficient only falls within a step, so the loop ends (where it stays below the
+      // bound the force is the regularized law's at a nearby speed)
+      const bool fresh = !c.own && c.cf == 0.0;  // just switched on: its first coefficient
+      if (fresh || c.cf * vt.norm() > kFrictionExcess * c.mu * fn) {
+        changed = true;
+        if (pass == 1) c.cf = c.mu * fn / ve;
+      }
     }
     if (!changed) break;
   }

@@ -3,12 +3,11 @@
 /// catheter, a microcatheter and a wire), each with its own degrees of freedom and its own
 /// insertion and rotation, in contact with each other and with the vessel. docs/physics.md §8.
 ///
-/// Each instrument is stepped by the single-rod `step` (outer first). An inner instrument's lumen
-/// is composite: inside the covered length of an outer instrument it is that instrument's lumen
-/// (its current centerline, moving, with the clearance of the two radii), elsewhere the vessel.
-/// The inner contact is therefore implicit in the inner rod's solve; its equal and opposite
-/// reaction goes to the outer rod as an applied force, under-relaxed by the local stiffness ratio
-/// of the two rods so that a stiff wire in a soft catheter stays stable.
+/// The free rows of all instruments are solved as one system (docs/physics.md §8). An inner
+/// instrument's lumen is composite: inside the covered length of an outer instrument it is that
+/// instrument's lumen (its current centerline, moving, with the clearance of the two radii),
+/// elsewhere the vessel; each inner contact element couples its nodes to the outer's segment, so
+/// the contact is implicit on both rods and conserves momentum.
 
 #include <array>
 #include <cstdint>
