@@ -3,12 +3,11 @@
 /// catheter, a microcatheter and a wire), each with its own degrees of freedom and its own
 /// insertion and rotation, in contact with each other and with the vessel. docs/physics.md §8.
 ///
-/// Each instrument is stepped by the single-rod `step` (outer first). An inner instrument's lumen
-/// is composite: inside the covered length of an outer instrument it is that instrument's lumen
-/// (its current centerline, moving, with the clearance of the two radii), elsewhere the vessel.
-/// The inner contact is therefore implicit in the inner rod's solve; its equal and opposite
-/// reaction goes to the outer rod as an applied force, under-relaxed by the local stiffness ratio
-/// of the two rods so that a stiff wire in a soft catheter stays stable.
+/// The free rows of all instruments are solved as one system (docs/physics.md §8). An inner
+/// instrument's lumen is composite: inside the covered length of an outer instrument it is that
+/// instrument's lumen (its current centerline, moving, with the clearance of the two radii),
+/// elsewhere the vessel; each inner contact element couples its nodes to the outer's segment, so
+/// the contact is implicit on both rods and conserves momentum.
 
 #include <array>
 #include <cstdint>
@@ -96,33 +95,63 @@ struct DeviceContactReport {
 /// reports) plus the coupling.
 struct CoaxialState {
   std::vector<State> s;  ///< state/output per instrument, outer first
-  /// [N] input: user-applied force per node of instrument k (s[k].f_applied is this plus the
-  /// reaction of the inner instruments, set by each step)
+  /// [N] input: user-applied force per node of instrument k (after a step, s[k].f_applied is this
+  /// plus the force the inner instruments' contact applied to it in that step)
   std::vector<std::vector<Vec3>> f_user;
-  /// [N] state: relaxed reaction on instrument k, normal part (the inner rods' contact springs
-  /// and dampers) and friction part, each relaxed by its own factor per node
-  std::vector<std::vector<Vec3>> reaction;
-  std::vector<std::vector<Vec3>> reaction_friction;
-  std::vector<std::vector<double>> omega;           ///< [-] state: normal part's factor per node
-  std::vector<std::vector<double>> omega_friction;  ///< [-] state: friction part's factor
   std::vector<std::vector<CoaxialContactRecord>> records;  ///< state: per element of k
   std::vector<std::vector<std::int32_t>> vessel_hints;     ///< state: per element of k
   std::vector<DeviceContactReport> device;                 ///< output: per instrument
 };
 
+/// One contact element of an inner rod against an outer one's lumen, linearized for the joint
+/// solve of the set (internal to the coaxial step).
+struct CoaxialCoupling {
+  int inner = 0, outer = 0;   ///< instrument indices
+  int na = 0;                 ///< inner nodes: 1 (a node) or 2 (an edge's midpoint)
+  int ia[2] = {0, 0};         ///< inner nodes
+  double sa[2] = {0.0, 0.0};  ///< [-] their weights
+  int jb[2] = {0, 0};         ///< outer nodes (a segment)
+  double pb[2] = {0.0, 0.0};  ///< [-] their weights
+  Mat3 b0 = Mat3::Zero();     ///< [N/m] (K + D/dt) n n^T + c_f0/dt (I - n n^T), as assembled
+  double cf0 = 0.0;           ///< [N s/m] friction coefficient at the start-of-step sliding speed
+  double cf = 0.0;            ///< [N s/m] at the joint solve's sliding speed
+  double mu = 0.0;            ///< [-] friction coefficient between the devices
+  double spin2 = 0.0;         ///< [m^2/s^2] (r omega)^2 of the inner's surface spin
+  Vec3 f0 = Vec3::Zero();     ///< [N] start-of-step spring force on the inner rod
+  Vec3 n = Vec3::Zero();      ///< [-] wall normal (toward the outer's axis)
+  double k_dt = 0.0;          ///< [N s/m] K dt
+  bool joint = true;          ///< false: outside the joint band, applied explicitly
+  /// false: a candidate (inside the outer's lumen, clear of its wall at the start of the step),
+  /// not in the rod's own matrix; the joint solve switches it on when it would end in the wall
+  bool own = true;
+  bool active = true;  ///< false: a candidate not switched on
+  double gap0 = 0.0;   ///< [m] a candidate's deformation at the start of the step (<= 0)
+  /// [N/m] the element's block with the current friction coefficient
+  Mat3 block(double dt) const noexcept {
+    return b0 + ((cf - cf0) / dt) * (Mat3::Identity() - n * n.transpose());
+  }
+};
+
 /// Scratch memory of a set, allocated once.
 struct CoaxialWorkspace {
   std::vector<Workspace> w;
-  std::vector<std::vector<Vec3>> raw;           ///< [N] this step's normal reaction on k
-  std::vector<std::vector<Vec3>> raw_friction;  ///< [N] this step's friction reaction on k
-  std::vector<std::vector<double>> ratio;       ///< [-] largest bending/mass ratio at node i of k
-  std::vector<std::vector<double>> ratio_friction;  ///< [-] largest axial/mass ratio there
-  std::vector<Vec3> q_pts;  ///< vessel queries of the outside points, packed
+  std::vector<double> insertion;  ///< [m] accepted insertion of instrument k this step
+  std::vector<Vec3> q_pts;        ///< vessel queries of the outside points, packed
   std::vector<LumenSample> q_out;
   std::vector<std::int32_t> q_hint;
   std::vector<std::int32_t> q_index;
+  // the joint solve: every free node of the set in order of path length from the access point,
+  // one symmetric profile (skyline) matrix over their positions (docs/physics.md §8)
+  std::vector<std::vector<std::int32_t>> global;  ///< [k][i]: joint index of node i of k, or -1
+  std::vector<std::int32_t> g_inst, g_node;       ///< instrument and node of joint index g
+  std::vector<std::int32_t> g_first;              ///< first joint node coupled to g
+  std::vector<std::int64_t> row_off;              ///< start of scalar row r in `sky`
+  std::vector<double> sky;                        ///< rows of the lower triangle's profile
+  std::vector<double> rhs;                        ///< [N] right-hand side, then dx [m]
+  std::int64_t sky_used = 0;                      ///< entries of `sky` in use this step
+  std::vector<CoaxialCoupling> couplings;
+  int n_couplings = 0;
 };
-
 CoaxialState make_coaxial_state(const CoaxialModel& m);
 CoaxialWorkspace make_coaxial_workspace(const CoaxialModel& m);
 
