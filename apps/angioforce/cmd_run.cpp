@@ -140,14 +140,31 @@ void run_command(RunArgs& a) {
 #endif
   if (!a.trajectory.empty()) {
     if (o.device != "virtual") throw std::invalid_argument("--trajectory needs --device virtual");
-    o.trajectory = load_trajectory_csv(a.trajectory);
+    // an instrument set reads one insertion and rotation column per instrument
+    const Scenario sc = load_scenario(o.scenario, o.overrides);
+    if (sc.coaxial_set())
+      o.trajectories =
+          load_set_trajectory_csv(a.trajectory, static_cast<int>(sc.instruments.size()));
+    else
+      o.trajectory = load_trajectory_csv(a.trajectory);
   } else if (o.device == "virtual" && !ui) {
     // nothing to steer the virtual device with: play the scenario's own trajectory
     const Scenario sc = load_scenario(o.scenario, o.overrides);
-    if (sc.trajectory) o.trajectory = sc.trajectory;
+    if (sc.coaxial_set())
+      o.trajectories = sc.trajectories;
+    else if (sc.trajectory)
+      o.trajectory = sc.trajectory;
   }
   if (o.trajectory && !ui && o.duration == 0.0)
     o.duration = o.trajectory->t.back() - o.trajectory->t.front();
+  if (!o.trajectories.empty() && !ui && o.duration == 0.0) {
+    double t0 = o.trajectories.front().t.front(), t1 = o.trajectories.front().t.back();
+    for (const Trajectory& t : o.trajectories) {
+      t0 = std::min(t0, t.t.front());
+      t1 = std::max(t1, t.t.back());
+    }
+    o.duration = t1 - t0;
+  }
   o.log = [](LogLevel l, const std::string& m) {
     if (l == LogLevel::kError)
       spdlog::error("{}", m);
@@ -175,7 +192,7 @@ void run_command(RunArgs& a) {
     spdlog::warn("this build has no training view; running without it (--listen {} ignored)",
                  a.listen);
 #endif
-  if (o.device == "virtual" && !o.trajectory && !ui)
+  if (o.device == "virtual" && !o.trajectory && o.trajectories.empty() && !ui)
     spdlog::warn("virtual device without a trajectory or a view: the instrument stays still");
 
   // wait for the end, with a status line every few seconds

@@ -124,6 +124,11 @@ ReplayResult replay_recording(const std::string& path) {
       try {
         const auto spec = detail::scene_spec_from_json(nlohmann::json::parse(it->second->json));
         scene = detail::build_scene(spec, device);
+        // the tick records hold the driven instrument's input only (docs/runtime.md)
+        if (scene->set)
+          throw std::runtime_error(
+              "an instrument set's session cannot be replayed (its ticks record the driven "
+              "instrument only)");
       } catch (const nlohmann::json::exception& e) {
         throw std::runtime_error(where + json_reason(e));
       } catch (const std::exception& e) {

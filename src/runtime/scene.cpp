@@ -15,36 +15,82 @@ void feed_like_simulate(const Model& m, State& s, Workspace& w, const DeviceInpu
   }
 }
 
+namespace {
+
+// an instrument set: the coaxial model, fed like af::simulate of a set
+void build_set(Scene& sc, const ModelSpec& ms) {
+  const Scenario& scn = sc.scenario;
+  sc.set = std::make_unique<SetScene>();
+  SetScene& set = *sc.set;
+  set.model = build_coaxial_model(make_coaxial_spec(ms, scn.instruments, scn.coaxial));
+  set.state = make_coaxial_state(set.model);
+  set.workspace = make_coaxial_workspace(set.model);
+  for (const Model& m : set.model.models)
+    set.node_arc.push_back(m.spec.instrument.node_arc_lengths());
+  const auto& feed = sc.spec.set_feed;
+  if (!feed.empty()) {
+    if (static_cast<int>(feed.size()) != set.model.size())
+      throw std::invalid_argument("set_feed has " + std::to_string(feed.size()) +
+                                  " inputs for a set of " + std::to_string(set.model.size()));
+    // the same two feeds as af::simulate of a set
+    bool inside = false;
+    double deepest = 0.0;
+    for (const DeviceInput& in : feed) {
+      inside = inside || in.insertion > 0.0 || in.rotation != 0.0;
+      deepest = std::max(deepest, in.insertion);
+    }
+    if (inside) {
+      const double feed_speed = 0.02;  // [m/s]
+      feed_to(set.model, set.state, set.workspace, feed, std::max(0.1, deepest / feed_speed));
+      feed_to(set.model, set.state, set.workspace, feed, 0.2);
+    }
+  }
+  for (State& s : set.state.s) set_time(s, sc.spec.t0);
+}
+
+}  // namespace
+
 std::unique_ptr<Scene> build_scene(const SceneSpec& spec, const std::string& device_name) {
   if (!(spec.rate > 0 && std::isfinite(spec.rate)))
     throw std::invalid_argument("rate " + std::to_string(spec.rate) + " Hz must be > 0");
   auto sc =
       std::unique_ptr<Scene>(new Scene{spec, load_scenario(spec.scenario, spec.overrides), Model{},
-                                       State{}, Workspace{}, nullptr, "", TaskTracker{}});
+                                       State{}, Workspace{}, nullptr, "", TaskTracker{}, nullptr});
   ModelSpec ms = sc->scenario.spec;
   ms.dt = 1.0 / spec.rate;
   if (spec.weights) ms.fusion = *spec.weights;
-  sc->model = build_model(std::move(ms));
-  sc->state = make_state(sc->model);
-  sc->workspace = make_workspace(sc->model);
-  if (spec.feed) feed_like_simulate(sc->model, sc->state, sc->workspace, *spec.feed);
-  set_time(sc->state, spec.t0);
+  if (sc->scenario.coaxial_set()) {
+    build_set(*sc, ms);
+  } else {
+    sc->model = build_model(std::move(ms));
+    sc->state = make_state(sc->model);
+    sc->workspace = make_workspace(sc->model);
+    if (spec.feed) feed_like_simulate(sc->model, sc->state, sc->workspace, *spec.feed);
+    set_time(sc->state, spec.t0);
+  }
   // the view's static description of the scene
   auto info = std::make_shared<SceneInfo>();
   info->generation = spec.generation;
   info->scenario_name = sc->scenario.name;
   info->device_name = device_name;
-  info->instrument_radius = sc->model.spec.instrument.radius;
-  if (sc->model.spec.lumen) {
-    info->centerline = sc->model.spec.lumen->centerline();
-    sc->model.spec.lumen->display_surface(info->surface_vertices, info->surface_triangles);
+  const Model& m0 = sc->model_of(0);
+  info->instrument_radius = m0.spec.instrument.radius;
+  for (int k = 0; k < sc->n_instruments(); ++k) {
+    const InstrumentParams& ip = sc->model_of(k).spec.instrument;
+    info->instruments.push_back(InstrumentInfo{ip.name, ip.inner_radius > 0.0, ip.radius,
+                                               ip.inner_radius, ip.length,
+                                               sc->model_of(k).n_nodes});
   }
-  info->max_deformation = sc->model.spec.forces.collision.max_deformation;
+  const auto& vessel = sc->vessel();
+  if (vessel) {
+    info->centerline = vessel->centerline();
+    vessel->display_surface(info->surface_vertices, info->surface_triangles);
+  }
+  info->max_deformation = m0.spec.forces.collision.max_deformation;
   info->task = sc->scenario.task;
   // without a task, exceedances count above the default limit of task.wall_force_limit_n
-  if (sc->model.spec.lumen)
-    sc->task = TaskTracker(sc->scenario.task, sc->model.spec.lumen->centerline(),
-                           TaskSpec{}.wall_force_limit);
+  if (vessel)
+    sc->task = TaskTracker(sc->scenario.task, vessel->centerline(), TaskSpec{}.wall_force_limit);
   sc->info = std::move(info);
   nlohmann::json j = scene_spec_to_json(spec);
   j["scenario_json"] = sc->scenario.json;
@@ -86,6 +132,12 @@ nlohmann::json scene_spec_to_json(const SceneSpec& s) {
     j["feed"] = {{"insertion", s.feed->insertion}, {"rotation", s.feed->rotation}};
   else
     j["feed"] = nullptr;
+  if (!s.set_feed.empty()) {
+    nlohmann::json f = nlohmann::json::array();
+    for (const DeviceInput& in : s.set_feed)
+      f.push_back({{"insertion", in.insertion}, {"rotation", in.rotation}});
+    j["set_feed"] = std::move(f);
+  }
   return j;
 }
 
@@ -100,6 +152,10 @@ SceneSpec scene_spec_from_json(const nlohmann::json& j) {
   if (!j.at("feed").is_null())
     s.feed = DeviceInput{j["feed"].at("insertion").get<double>(),
                          j["feed"].at("rotation").get<double>()};
+  if (j.contains("set_feed"))
+    for (const auto& f : j["set_feed"])
+      s.set_feed.push_back(
+          DeviceInput{f.at("insertion").get<double>(), f.at("rotation").get<double>()});
   return s;
 }
 

@@ -24,6 +24,7 @@
 #include "angioforce/runtime/recording.hpp"
 #include "angioforce/runtime/rt_thread.hpp"
 #include "angioforce/runtime/telemetry.hpp"
+#include "instrument_set.hpp"
 #include "scene.hpp"
 
 namespace af {
@@ -142,7 +143,12 @@ struct HapticSession::Impl {
     s.overrides = opt.overrides;
     s.weights = opt.weights;
     s.rate = opt.rate;
-    if (!device_mode && opt.trajectory) {
+    if (!device_mode && !opt.trajectories.empty()) {
+      // an instrument set's trajectories (used when the scene has as many instruments)
+      s.t0 = opt.trajectories.front().t.front();
+      for (const Trajectory& tr : opt.trajectories) s.t0 = std::min(s.t0, tr.t.front());
+      for (const Trajectory& tr : opt.trajectories) s.set_feed.push_back(tr.at(s.t0));
+    } else if (!device_mode && opt.trajectory) {
       s.feed = opt.trajectory->at(opt.trajectory->t.front());
       s.t0 = opt.trajectory->t.front();
     }
@@ -180,7 +186,8 @@ struct HapticSession::Impl::HapticLoop {
   // what the step stage did this tick
   struct StepResult {
     bool stepped = false;
-    double speed = 0.0;  // [m/s] insertion speed of this step
+    double speed = 0.0;  // [m/s] insertion speed of this step (the driven instrument's)
+    std::array<double, kMaxSetInstruments> speeds{};  // [m/s] every instrument's
   };
   // what the safety stage decided this tick
   struct Command {
@@ -189,8 +196,9 @@ struct HapticSession::Impl::HapticLoop {
     std::uint8_t flags = 0;  // safety flags of channel 0 (proto::kForce*)
     std::array<std::uint8_t, kMaxSafetyChannels> channel_flags{};  // every channel's
   };
-  // what the engine asks of each device channel: channel i is instrument i; today's single
-  // instrument is channel 0 and the other channels get zero (docs/runtime.md "Channels")
+  // what the engine asks of each device channel: channel k is instrument k, channels without an
+  // instrument get zero; a one-channel device carries the driven instrument (docs/runtime.md
+  // "Channels", "Instrument sets")
   struct ChannelDemand {
     std::array<double, kMaxSafetyChannels> force{};   // [N]
     std::array<double, kMaxSafetyChannels> torque{};  // [N m]
@@ -201,21 +209,34 @@ struct HapticSession::Impl::HapticLoop {
   void drain_commands() noexcept;
   void bind_device_limits() noexcept;
   void adopt_scene() noexcept;
+  void adopt_set() noexcept;
   void device_cycle(std::int64_t now, bool grid) noexcept;
   void virtual_cycle(std::int64_t now) noexcept;
   DeviceInput calc_virtual_input() noexcept;
+  void calc_device_inputs(const proto::MotionV2& m) noexcept;
+  void select_instrument(int k) noexcept;
+  void bind_virtual_channels() noexcept;
+  bool one_channel_set() const noexcept;
+  int lead() const noexcept { return cur_->n_instruments() - 1; }
   void finish() noexcept;
 
   // tick stages
   void do_tick(std::int64_t now, const DeviceInput* input, std::int64_t sequence) noexcept;
   StepResult step_scene(const DeviceInput& input) noexcept;
+  StepResult step_set() noexcept;
   void update_metrics() noexcept;
   ChannelDemand calc_demand() const noexcept;
   void query_tip() noexcept;
   void update_task() noexcept;
   Command calc_command() noexcept;
   void send_command(std::int64_t now, std::int64_t sequence, const Command& cmd) noexcept;
-  void publish_snapshot(double speed, const Command& cmd) noexcept;
+  void publish_snapshot(const StepResult& st, const Command& cmd) noexcept;
+  void publish_set(const StepResult& st) noexcept;
+  /// the device channel of instrument k (-1: none)
+  int channel_of(int k) const noexcept {
+    if (one_channel_set()) return k == driven_ ? 0 : -1;
+    return k < safety_.channels() ? k : -1;
+  }
   void record_tick(std::int64_t now, const DeviceInput* input, std::int64_t sequence, bool stepped,
                    const Command& cmd) noexcept;
   void update_telemetry(std::int64_t now, std::int64_t compute_start) noexcept;
@@ -251,6 +272,16 @@ struct HapticSession::Impl::HapticLoop {
   std::int32_t tip_hint_ = -1;
   std::int32_t wall_hint_ = -1;
   LumenSample tip_sample_;
+  // an instrument set: the inputs of this step per instrument, the driven one, the clutch of
+  // a one-channel device (instrument input minus device input, valid after the first sample
+  // since the instrument was chosen), and where each tip is
+  int driven_ = 0;
+  std::array<DeviceInput, kMaxSetInstruments> set_in_{};
+  DeviceInput clutch_{};  // [m], [rad]
+  bool clutch_valid_ = false;
+  bool driven_chosen_ = false;  // a view chose the driven instrument (kept over resets)
+  std::array<std::int32_t, kMaxSetInstruments> set_tip_hint_{};
+  std::array<LumenSample, kMaxSetInstruments> set_tip_sample_{};
   bool have_prev_tip_ = false;
   Vec3 prev_tip_ = Vec3::Zero();  // [m]
   int prev_contacts_ = 0;
@@ -323,7 +354,8 @@ HapticSession::Impl::HapticLoop::HapticLoop(Impl& impl) noexcept
       cur_(impl.first_scene.get()),
       run_(impl.opt.start_paused ? RunState::kPaused : RunState::kRunning),
       safety_(impl.initial_safety),  // (validated by the constructor)
-      vin_(cur_->state.input) {
+      vin_(cur_->state_of(0).input) {
+  adopt_set();
   metrics_.task = cur_->task.metrics();
   s_.metrics_box.store(metrics_);
 }
@@ -383,6 +415,9 @@ void HapticSession::Impl::HapticLoop::drain_commands() noexcept {
       case UiCommand::Type::kKeys:
         keys_ = c;
         break;
+      case UiCommand::Type::kInstrument:
+        select_instrument(c.instrument);
+        break;
       case UiCommand::Type::kReset:
       case UiCommand::Type::kScenario: {
         SceneRequest rq;
@@ -420,7 +455,8 @@ void HapticSession::Impl::HapticLoop::adopt_scene() noexcept {
   // the first scene belongs to Impl; others go back to the builder thread to be freed
   if (old != s_.first_scene.get()) s_.retired.store(old, std::memory_order_release);
   j_ = 0;
-  vin_ = cur_->state.input;
+  vin_ = cur_->state_of(0).input;
+  adopt_set();
   tip_hint_ = -1;
   wall_hint_ = -1;
   have_prev_tip_ = false;
@@ -440,6 +476,15 @@ void HapticSession::Impl::HapticLoop::device_cycle(std::int64_t now, bool grid) 
     // catch up with a device that jumped (e.g. it moved while the link was down), per channel;
     // channel 0 from the engine's input
     const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
+    if (cur_->set) {
+      // an instrument set: every instrument from its own channel (docs/runtime.md)
+      last_sequence_ = seq;
+      bind_device_limits();
+      calc_device_inputs(m);
+      do_tick(now, &set_in_[static_cast<std::size_t>(driven_)], seq);
+      any = true;
+      return;
+    }
     channel_input_[0] = cur_->state.input;
     for (int c = 0; c < m.n_channels && c < kMaxSafetyChannels; ++c) {
       const proto::ChannelMotion& mc = m.channel[static_cast<std::size_t>(c)];
@@ -488,6 +533,27 @@ void HapticSession::Impl::HapticLoop::virtual_cycle(std::int64_t now) noexcept {
 }
 
 DeviceInput HapticSession::Impl::HapticLoop::calc_virtual_input() noexcept {
+  if (cur_->set) {
+    // an instrument set: every instrument its own trajectory, or the keys the driven one
+    const int n = cur_->n_instruments();
+    for (int k = 0; k < n; ++k) set_in_[static_cast<std::size_t>(k)] = cur_->state_of(k).input;
+    if (run_ == RunState::kRunning) {
+      if (static_cast<int>(s_.opt.trajectories.size()) == n) {
+        const double t = cur_->spec.t0 + static_cast<double>(j_ + 1) * dt_;
+        for (int k = 0; k < n; ++k)
+          set_in_[static_cast<std::size_t>(k)] =
+              s_.opt.trajectories[static_cast<std::size_t>(k)].at(t);
+      } else {
+        DeviceInput& in = set_in_[static_cast<std::size_t>(driven_)];
+        const double dir = (keys_.push ? 1.0 : 0.0) - (keys_.pull ? 1.0 : 0.0);
+        const double rot = (keys_.rotate_ccw ? 1.0 : 0.0) - (keys_.rotate_cw ? 1.0 : 0.0);
+        in.insertion = std::clamp(in.insertion + dir * s_.opt.key_speed * dt_, 0.0,
+                                  cur_->model_of(driven_).spec.instrument.length);
+        in.rotation += rot * s_.opt.key_rotation_speed * dt_;
+      }
+    }
+    return set_in_[static_cast<std::size_t>(driven_)];
+  }
   DeviceInput in = vin_;
   if (run_ != RunState::kRunning) return in;
   if (s_.opt.trajectory) {
@@ -501,6 +567,99 @@ DeviceInput HapticSession::Impl::HapticLoop::calc_virtual_input() noexcept {
   }
   vin_ = in;
   return in;
+}
+
+// ---- instrument sets (docs/runtime.md "Instrument sets") ----
+
+// a set on a one-channel device (version 1, or version 2 with one channel): the channel drives
+// the driven instrument through a clutch
+bool HapticSession::Impl::HapticLoop::one_channel_set() const noexcept {
+  return cur_->set && s_.device_mode && safety_.channels() == 1;
+}
+
+// a new scene: the driven instrument (the innermost unless one was chosen that exists), the
+// inputs held where the instruments are, the clutch open, the tips not yet found
+void HapticSession::Impl::HapticLoop::adopt_set() noexcept {
+  const int n = cur_->n_instruments();
+  if (!driven_chosen_ || driven_ >= n) driven_ = n - 1;
+  clutch_valid_ = false;
+  for (int k = 0; k < kMaxSetInstruments; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    set_in_[i] = k < n ? cur_->state_of(k).input : DeviceInput{};
+    set_tip_hint_[i] = -1;
+    set_tip_sample_[i] = LumenSample{};
+  }
+  bind_virtual_channels();
+}
+
+// the virtual device commands one channel per instrument (within our own limits)
+void HapticSession::Impl::HapticLoop::bind_virtual_channels() noexcept {
+  const int n = std::min(cur_->n_instruments(), kMaxSafetyChannels);
+  if (s_.device_mode || n == safety_.channels()) return;
+  std::array<double, kMaxSafetyChannels> mf{}, mt{};
+  mf.fill(safety_.ours().max_force);
+  mt.fill(safety_.ours().max_torque);
+  safety_.bind(n, mf, mt);
+}
+
+// Tab / 1 / 2 / 3: the keys (and a one-channel device, through a fresh clutch) move instrument k
+void HapticSession::Impl::HapticLoop::select_instrument(int k) noexcept {
+  if (!cur_->set || k < 0 || k >= cur_->n_instruments()) return;
+  driven_chosen_ = true;
+  if (k == driven_) return;
+  driven_ = k;
+  clutch_valid_ = false;
+}
+
+// every instrument's input from the device's sample: channel k drives instrument k (absolute),
+// instruments without a channel hold; a one-channel device moves the driven instrument relative
+// to where both were when it was chosen. Each is caught up at the input speed limits.
+void HapticSession::Impl::HapticLoop::calc_device_inputs(const proto::MotionV2& m) noexcept {
+  const int n = cur_->n_instruments();
+  const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
+  auto limit = [&](DeviceInput in, const DeviceInput& prev) {
+    if (std::abs(in.insertion - prev.insertion) > dmax)
+      in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
+    if (std::abs(in.rotation - prev.rotation) > rmax)
+      in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
+    return in;
+  };
+  for (int k = 0; k < n; ++k) set_in_[static_cast<std::size_t>(k)] = cur_->state_of(k).input;
+  if (m.n_channels <= 1) {
+    const proto::ChannelMotion& mc = m.channel[0];
+    DeviceInput& in = set_in_[static_cast<std::size_t>(driven_)];
+    if (!clutch_valid_) {
+      clutch_ = {in.insertion - mc.insertion, in.rotation - mc.rotation};
+      clutch_valid_ = true;
+    }
+    in = limit({mc.insertion + clutch_.insertion, mc.rotation + clutch_.rotation}, in);
+    return;
+  }
+  for (int k = 0; k < std::min<int>(n, m.n_channels); ++k) {
+    const proto::ChannelMotion& mc = m.channel[static_cast<std::size_t>(k)];
+    DeviceInput& in = set_in_[static_cast<std::size_t>(k)];
+    in = limit({mc.insertion, mc.rotation}, in);
+  }
+}
+
+// one coaxial step of the set with this tick's inputs
+HapticSession::Impl::HapticLoop::StepResult HapticSession::Impl::HapticLoop::step_set() noexcept {
+  detail::SetScene& set = *cur_->set;
+  const int n = set.model.size();
+  std::array<double, kMaxSetInstruments> prev{};
+  for (int k = 0; k < n; ++k)
+    prev[static_cast<std::size_t>(k)] = set.state.s[static_cast<std::size_t>(k)].input.insertion;
+  ++j_;
+  step(set.model, set.state, set.workspace,
+       std::span<const DeviceInput>(set_in_.data(), static_cast<std::size_t>(n)));
+  StepResult r;
+  r.stepped = true;
+  for (int k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    r.speeds[i] = (set.state.s[i].input.insertion - prev[i]) / dt_;
+  }
+  r.speed = r.speeds[static_cast<std::size_t>(driven_)];
+  return r;
 }
 
 // final snapshot says stopped; force ramped off is the device's job now (it has a watchdog)
@@ -534,13 +693,14 @@ void HapticSession::Impl::HapticLoop::do_tick(std::int64_t now, const DeviceInpu
   if (input && run_ == RunState::kRunning && st.stepped) update_task();
   const Command cmd = calc_command();
   send_command(now, sequence, cmd);
-  publish_snapshot(st.speed, cmd);
+  publish_snapshot(st, cmd);
   record_tick(now, input, sequence, st.stepped, cmd);
   update_telemetry(now, c0);
 }
 
 HapticSession::Impl::HapticLoop::StepResult HapticSession::Impl::HapticLoop::step_scene(
     const DeviceInput& input) noexcept {
+  if (cur_->set) return step_set();
   const double prev_ins = cur_->state.input.insertion;
   ++j_;
   step(cur_->model, cur_->state, cur_->workspace, input);  // t = spec.t0 + j dt (set_time)
@@ -549,7 +709,7 @@ HapticSession::Impl::HapticLoop::StepResult HapticSession::Impl::HapticLoop::ste
 
 // session metrics from the step just taken
 void HapticSession::Impl::HapticLoop::update_metrics() noexcept {
-  const StepReport& r = cur_->state.report;
+  const StepReport& r = cur_->state_of(lead()).report;  // (a set: the innermost instrument)
   const double fa = std::abs(r.f_proximal);
   metrics_.procedure_time += dt_;
   if (have_prev_tip_ && all_finite(r.p_tip))
@@ -574,6 +734,20 @@ void HapticSession::Impl::HapticLoop::update_metrics() noexcept {
 
 // where the tip is on the centerline (for the snapshot and the task)
 void HapticSession::Impl::HapticLoop::query_tip() noexcept {
+  if (cur_->set) {
+    // every instrument's tip in the vessel; the innermost one's for the task
+    const auto& vessel = cur_->vessel();
+    for (int k = 0; k < cur_->n_instruments() && vessel; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      const Vec3& pk = cur_->state_of(k).report.p_tip;
+      if (!all_finite(pk)) continue;
+      vessel->query_batch(std::span<const Vec3>(&pk, 1),
+                          std::span<LumenSample>(&set_tip_sample_[i], 1),
+                          std::span<std::int32_t>(&set_tip_hint_[i], 1));
+    }
+    tip_sample_ = set_tip_sample_[static_cast<std::size_t>(lead())];
+    return;
+  }
   const Vec3& p = cur_->state.report.p_tip;
   if (!cur_->model.spec.lumen || !all_finite(p)) return;
   cur_->model.spec.lumen->query_batch(std::span<const Vec3>(&p, 1),
@@ -583,31 +757,39 @@ void HapticSession::Impl::HapticLoop::query_tip() noexcept {
 
 // the task and the procedure metrics (task.hpp) from the step just taken
 void HapticSession::Impl::HapticLoop::update_task() noexcept {
-  const StepReport& r = cur_->state.report;
+  const State& st = cur_->state_of(lead());  // (a set: the innermost instrument)
+  const StepReport& r = st.report;
   TaskSample ts;
   ts.dt = dt_;
-  ts.insertion = cur_->state.input.insertion;
-  ts.rotation = cur_->state.input.rotation;
+  ts.insertion = st.input.insertion;
+  ts.rotation = st.input.rotation;
   ts.tip = r.p_tip;
   ts.tip_branch = r.tip_branch < 0 ? -1 : tip_sample_.branch_index;
   ts.tip_arc_length = tip_sample_.arc_length;
-  std::size_t at = 0;
-  const std::size_t n = std::min(cur_->state.contact.size(), cur_->state.x.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    const double f = cur_->state.contact[i].normal_force;
-    if (f > ts.max_wall_force) {
-      ts.max_wall_force = f;
-      at = i;
+  if (cur_->set) {
+    // the vessel wall's largest force over every instrument's nodes outside the one around it
+    const detail::WallForce wf = detail::calc_set_wall_force(*cur_->set);
+    ts.max_wall_force = wf.force;
+    ts.max_wall_force_at = wf.at;
+  } else {
+    std::size_t at = 0;
+    const std::size_t n = std::min(cur_->state.contact.size(), cur_->state.x.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const double f = cur_->state.contact[i].normal_force;
+      if (f > ts.max_wall_force) {
+        ts.max_wall_force = f;
+        at = i;
+      }
     }
+    if (n > 0) ts.max_wall_force_at = cur_->state.x[at];
   }
-  if (n > 0) ts.max_wall_force_at = cur_->state.x[at];
   // where on the vessel, only while above the limit (one more query then)
-  if (ts.max_wall_force > cur_->task.metrics().wall_force_limit && cur_->model.spec.lumen &&
+  if (ts.max_wall_force > cur_->task.metrics().wall_force_limit && cur_->vessel() &&
       all_finite(ts.max_wall_force_at)) {
     LumenSample ls;
-    cur_->model.spec.lumen->query_batch(std::span<const Vec3>(&ts.max_wall_force_at, 1),
-                                        std::span<LumenSample>(&ls, 1),
-                                        std::span<std::int32_t>(&wall_hint_, 1));
+    cur_->vessel()->query_batch(std::span<const Vec3>(&ts.max_wall_force_at, 1),
+                                std::span<LumenSample>(&ls, 1),
+                                std::span<std::int32_t>(&wall_hint_, 1));
     ts.max_wall_force_branch = ls.branch_index;
     ts.max_wall_force_arc_length = ls.arc_length;
   }
@@ -620,13 +802,29 @@ void HapticSession::Impl::HapticLoop::update_task() noexcept {
 HapticSession::Impl::HapticLoop::ChannelDemand HapticSession::Impl::HapticLoop::calc_demand()
     const noexcept {
   ChannelDemand d;
-  const StepReport& r = cur_->state.report;
-  double fb = r.f_fused;
-  if (s_.opt.feedback == FeedbackForce::kProximal) fb = r.f_proximal;
-  if (s_.opt.feedback == FeedbackForce::kHand)
-    fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, cur_->model.spec.fusion);
-  d.force[0] = fb;
-  d.torque[0] = r.torque_proximal;
+  auto feedback_of = [&](int k) {
+    const StepReport& r = cur_->state_of(k).report;
+    double fb = r.f_fused;
+    if (s_.opt.feedback == FeedbackForce::kProximal) fb = r.f_proximal;
+    if (s_.opt.feedback == FeedbackForce::kHand)
+      fb = calc_hand_force(r.f_proximal, r.proximal_motion_parts, cur_->model_of(k).spec.fusion);
+    return fb;
+  };
+  if (!cur_->set) {
+    d.force[0] = feedback_of(0);
+    d.torque[0] = cur_->state.report.torque_proximal;
+    return d;
+  }
+  // a set: instrument k on channel k, or the driven one on a one-channel device
+  if (one_channel_set()) {
+    d.force[0] = feedback_of(driven_);
+    d.torque[0] = cur_->state_of(driven_).report.torque_proximal;
+    return d;
+  }
+  for (int k = 0; k < std::min(cur_->n_instruments(), kMaxSafetyChannels); ++k) {
+    d.force[static_cast<std::size_t>(k)] = feedback_of(k);
+    d.torque[static_cast<std::size_t>(k)] = cur_->state_of(k).report.torque_proximal;
+  }
   return d;
 }
 
@@ -670,7 +868,20 @@ void HapticSession::Impl::HapticLoop::send_command(std::int64_t now, std::int64_
 }
 
 // snapshot for the views
-void HapticSession::Impl::HapticLoop::publish_snapshot(double speed, const Command& cmd) noexcept {
+void HapticSession::Impl::HapticLoop::publish_snapshot(const StepResult& st,
+                                                       const Command& cmd) noexcept {
+  if (cur_->set) {
+    publish_set(st);
+    snap_.link = cmd.link;
+    snap_.run = run_;
+    snap_.frames_dropped = s_.device_mode ? s_.link->stats().frames_dropped() : 0;
+    snap_.excessive_deformation_events = metrics_.excessive_deformation_events;
+    snap_.telemetry.ticks = tick_ + 1;
+    s_.snapshot_box.store(snap_);
+    if (s_.device_mode) s_.link_box.store(s_.link->stats());
+    return;
+  }
+  const double speed = st.speed;
   const StepReport& r = cur_->state.report;
   snap_.tick = tick_;
   snap_.scene_generation = cur_->spec.generation;
@@ -700,9 +911,57 @@ void HapticSession::Impl::HapticLoop::publish_snapshot(double speed, const Comma
             ? static_cast<float>(cur_->state.contact[static_cast<std::size_t>(i)].normal_force)
             : 0.0f;
   }
+  snap_.n_instruments = 1;
+  snap_.driven = 0;
+  InstrumentSnapshot& is = snap_.instruments[0];
+  is.first_node = 0;
+  is.n_nodes = n;
+  is.report = r;
+  is.insertion_speed = speed;
+  is.force_command = snap_.force_command;
+  is.torque_command = snap_.torque_command;
+  is.tip_branch_index = snap_.tip_branch_index;
+  is.tip_arc_length = snap_.tip_arc_length;
+  is.device_normal_force = 0.0;
   snap_.telemetry.ticks = tick_ + 1;
   s_.snapshot_box.store(snap_);
   if (s_.device_mode) s_.link_box.store(s_.link->stats());
+}
+
+// a set's snapshot: every instrument, the top-level fields from the driven one
+void HapticSession::Impl::HapticLoop::publish_set(const StepResult& st) noexcept {
+  const detail::SetScene& set = *cur_->set;
+  const int n = set.model.size();
+  detail::copy_set_nodes(set, snap_);
+  bool warning = false;
+  for (int k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    InstrumentSnapshot& is = snap_.instruments[i];
+    is.report = set.state.s[i].report;
+    is.insertion_speed = st.speeds[i];
+    const int c = channel_of(k);
+    is.force_command = c >= 0 ? safety_.channel(c).force() : 0.0;
+    is.torque_command = c >= 0 ? safety_.channel(c).torque() : 0.0;
+    is.tip_branch_index = set_tip_sample_[i].branch_index;
+    is.tip_arc_length = set_tip_sample_[i].arc_length;
+    is.device_normal_force = set.state.device[i].f_normal;
+    warning = warning || std::abs(is.force_command) > s_.opt.force_threshold;
+  }
+  const InstrumentSnapshot& d = snap_.instruments[static_cast<std::size_t>(driven_)];
+  snap_.tick = tick_;
+  snap_.scene_generation = cur_->spec.generation;
+  snap_.t = set.state.s[0].t;
+  snap_.report = d.report;
+  snap_.insertion_speed = d.insertion_speed;
+  snap_.tip_branch_index = d.tip_branch_index;
+  snap_.tip_arc_length = d.tip_arc_length;
+  snap_.weights = set.model.models[static_cast<std::size_t>(driven_)].spec.fusion.w;
+  snap_.force_command = d.force_command;
+  snap_.torque_command = d.torque_command;
+  snap_.force_threshold = s_.opt.force_threshold;
+  snap_.force_warning = warning;  // any instrument's command (what a hand feels)
+  snap_.n_instruments = n;
+  snap_.driven = driven_;
 }
 
 // the tick's record for the recorder thread
@@ -720,11 +979,13 @@ void HapticSession::Impl::HapticLoop::record_tick(std::int64_t now, const Device
   rec.device_sequence = sequence >= 0 ? static_cast<std::uint32_t>(sequence) : 0xFFFFFFFFu;
   rec.insertion = input ? input->insertion : 0.0;
   rec.rotation = input ? input->rotation : 0.0;
-  rec.report = cur_->state.report;
-  rec.force_command = safety_.channel(0).force();
-  rec.torque_command = safety_.channel(0).torque();
-  rec.max_force = safety_.channel(0).limits().max_force;
-  rec.max_torque = safety_.channel(0).limits().max_torque;
+  // (an instrument set: the driven instrument and its channel)
+  rec.report = cur_->state_of(driven_).report;
+  const int c = std::max(0, channel_of(driven_));
+  rec.force_command = safety_.channel(c).force();
+  rec.torque_command = safety_.channel(c).torque();
+  rec.max_force = safety_.channel(c).limits().max_force;
+  rec.max_torque = safety_.channel(c).limits().max_torque;
   if (!s_.records.push(rec)) s_.records_lost.fetch_add(1, std::memory_order_relaxed);
 }
 
@@ -909,6 +1170,7 @@ HapticSession::HapticSession(SessionOptions options) : impl_(std::make_unique<Im
   validate_session_options(s.opt);
   s.initial_safety = ChannelSafety(s.opt.safety);
   if (s.opt.trajectory) validate(*s.opt.trajectory);
+  for (const Trajectory& t : s.opt.trajectories) validate(t);
   for (const auto& [name, desc] : builtin_scenarios()) s.names.push_back(name);
 
   // the device

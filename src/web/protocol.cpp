@@ -95,6 +95,45 @@ const std::array<ScalarField, kStateScalars>& scalar_fields() {
   return fields;
 }
 
+// the f64 fields of each instrument in the instrument-set part (one table for both directions)
+struct InstrumentField {
+  const char* name;
+  double InstrumentSnapshot::*top = nullptr;
+  double StepReport::*report = nullptr;
+  int tip_axis = -1;  // p_tip component
+};
+
+const std::array<InstrumentField, kInstrumentScalars>& instrument_fields() {
+  static const std::array<InstrumentField, kInstrumentScalars> fields{{
+      {"insertion", nullptr, &StepReport::insertion},
+      {"rotation", nullptr, &StepReport::rotation},
+      {"tip_x", nullptr, nullptr, 0},
+      {"tip_y", nullptr, nullptr, 1},
+      {"tip_z", nullptr, nullptr, 2},
+      {"f_collision", nullptr, &StepReport::f_collision},
+      {"f_friction", nullptr, &StepReport::f_friction},
+      {"f_blood", nullptr, &StepReport::f_blood},
+      {"f_viscous", nullptr, &StepReport::f_viscous},
+      {"f_sum", nullptr, &StepReport::f_sum},
+      {"f_fused", nullptr, &StepReport::f_fused},
+      {"f_proximal", nullptr, &StepReport::f_proximal},
+      {"torque_proximal", nullptr, &StepReport::torque_proximal},
+      {"max_deformation", nullptr, &StepReport::max_deformation},
+      {"insertion_speed", &InstrumentSnapshot::insertion_speed},
+      {"tip_arc_length", &InstrumentSnapshot::tip_arc_length},
+      {"force_command", &InstrumentSnapshot::force_command},
+      {"torque_command", &InstrumentSnapshot::torque_command},
+      {"f_device", &InstrumentSnapshot::device_normal_force},
+  }};
+  return fields;
+}
+
+double& instrument_ref(InstrumentSnapshot& s, const InstrumentField& f) {
+  if (f.top) return s.*f.top;
+  if (f.report) return s.report.*f.report;
+  return s.report.p_tip[f.tip_axis];
+}
+
 double& scalar_ref(Snapshot& s, const ScalarField& f) {
   if (f.top) return s.*f.top;
   if (f.report) return s.report.*f.report;
@@ -242,10 +281,20 @@ const std::vector<std::string>& state_scalar_names() {
   return names;
 }
 
+const std::vector<std::string>& instrument_scalar_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& f : instrument_fields()) n.emplace_back(f.name);
+    return n;
+  }();
+  return names;
+}
+
 std::string encode_state(const Snapshot& s) {
   const int n = std::clamp(s.n_nodes, 0, kMaxSnapshotNodes);
   const auto un = static_cast<std::size_t>(n);
-  std::string b(kStateHeaderBytes + 16 * un, '\0');
+  const int n_set = s.n_instruments > 1 ? std::min(s.n_instruments, kMaxSnapshotInstruments) : 0;
+  std::string b(kStateHeaderBytes + 16 * un + (n_set > 0 ? instrument_part_bytes(n_set) : 0), '\0');
 
   // fixed header
   put_u32(b, 0, kStateMagic);
@@ -258,6 +307,7 @@ std::string encode_state(const Snapshot& s) {
   if (s.report.events & kEventExcessiveDeformation) flags |= kFlagExcessiveDeformation;
   if (s.report.events & kEventNonFinite) flags |= kFlagNonFinite;
   if (s.report.events & kEventInputRejected) flags |= kFlagInputRejected;
+  if (n_set > 0) flags |= kFlagInstrumentSet;
   put_u32(b, 12, flags);
   put_u64(b, 16, s.tick);
   put_u64(b, 24, s.scene_generation);
@@ -286,6 +336,26 @@ std::string encode_state(const Snapshot& s) {
     put_f32(b, at, s.contact_force[i]);
     at += 4;
   }
+
+  // an instrument set: every instrument's nodes, numbers and command
+  if (n_set > 0) {
+    put_u32(b, at, static_cast<std::uint32_t>(n_set));
+    put_u32(b, at + 4, static_cast<std::uint32_t>(std::clamp(s.driven, 0, n_set - 1)));
+    at += 8;
+    for (int k = 0; k < n_set; ++k) {
+      const InstrumentSnapshot& is = s.instruments[static_cast<std::size_t>(k)];
+      const int first = std::clamp(is.first_node, 0, n);
+      put_u32(b, at, static_cast<std::uint32_t>(first));
+      put_u32(b, at + 4, static_cast<std::uint32_t>(std::clamp(is.n_nodes, 0, n - first)));
+      put_u32(b, at + 8, static_cast<std::uint32_t>(is.report.contacts));
+      put_u32(b, at + 12, static_cast<std::uint32_t>(is.tip_branch_index));
+      at += 16;
+      for (const auto& f : instrument_fields()) {
+        put_f64(b, at, instrument_ref(const_cast<InstrumentSnapshot&>(is), f));
+        at += 8;
+      }
+    }
+  }
   return b;
 }
 
@@ -294,7 +364,17 @@ std::optional<Snapshot> decode_state(std::string_view b) {
   if (get_u32(b, 0) != kStateMagic || get_u16(b, 4) != kProtocolVersion) return std::nullopt;
   const std::uint32_t n = get_u32(b, 8);
   if (n > static_cast<std::uint32_t>(kMaxSnapshotNodes)) return std::nullopt;
-  if (b.size() != kStateHeaderBytes + 16 * static_cast<std::size_t>(n)) return std::nullopt;
+  const bool set = (get_u32(b, 12) & kFlagInstrumentSet) != 0;
+  const std::size_t nodes_end = kStateHeaderBytes + 16 * static_cast<std::size_t>(n);
+  int n_set = 0;
+  if (set) {
+    if (b.size() < nodes_end + 8) return std::nullopt;
+    n_set = static_cast<int>(std::min<std::uint32_t>(get_u32(b, nodes_end), 1000));
+    if (n_set < 2 || n_set > kMaxSnapshotInstruments) return std::nullopt;
+    if (b.size() != nodes_end + instrument_part_bytes(n_set)) return std::nullopt;
+  } else if (b.size() != nodes_end) {
+    return std::nullopt;
+  }
   const auto link = static_cast<unsigned char>(b[6]);
   const auto run = static_cast<unsigned char>(b[7]);
   if (link > static_cast<unsigned char>(LinkState::kLinkLost) ||
@@ -337,6 +417,29 @@ std::optional<Snapshot> decode_state(std::string_view b) {
     s.contact_force[i] = get_f32(b, at);
     at += 4;
   }
+  s.n_instruments = 1;
+  s.instruments[0].n_nodes = static_cast<int>(n);
+  if (n_set > 0) {
+    s.n_instruments = n_set;
+    s.driven = static_cast<int>(get_u32(b, at + 4));
+    if (s.driven >= n_set) return std::nullopt;
+    at += 8;
+    for (int k = 0; k < n_set; ++k) {
+      InstrumentSnapshot& is = s.instruments[static_cast<std::size_t>(k)];
+      is.first_node = static_cast<int>(get_u32(b, at));
+      is.n_nodes = static_cast<int>(get_u32(b, at + 4));
+      if (static_cast<std::uint32_t>(is.first_node) > n ||
+          static_cast<std::uint32_t>(is.n_nodes) > n - static_cast<std::uint32_t>(is.first_node))
+        return std::nullopt;
+      is.report.contacts = static_cast<int>(get_u32(b, at + 8));
+      is.tip_branch_index = static_cast<int>(get_u32(b, at + 12));
+      at += 16;
+      for (const auto& f : instrument_fields()) {
+        instrument_ref(is, f) = get_f64(b, at);
+        at += 8;
+      }
+    }
+  }
   return s;
 }
 
@@ -346,7 +449,8 @@ std::string encode_hello(const std::vector<std::string>& scenarios, double strea
               {"scenarios", scenarios},
               {"stream_hz", stream_hz},
               {"max_message_bytes", kMaxClientMessageBytes},
-              {"state_scalars", state_scalar_names()}}
+              {"state_scalars", state_scalar_names()},
+              {"instrument_scalars", instrument_scalar_names()}}
       .dump();
 }
 
@@ -370,6 +474,19 @@ static json task_object(const SceneInfo& scene) {
               {"wall_force_limit", finite_or_null(t.wall_force_limit)},
               {"hold_time", finite_or_null(t.hold_time)},
               {"path", std::move(path)}};
+}
+
+// the instruments as the page draws them (docs/training-view.md "Instrument sets")
+static json instruments_array(const SceneInfo& scene) {
+  json out = json::array();
+  for (const InstrumentInfo& i : scene.instruments)
+    out.push_back(json{{"name", i.name},
+                       {"kind", i.catheter ? "catheter" : "guidewire"},
+                       {"radius", finite_or_null(i.radius)},
+                       {"inner_radius", finite_or_null(i.inner_radius)},
+                       {"length", finite_or_null(i.length)},
+                       {"n_nodes", i.n_nodes}});
+  return out;
 }
 
 std::string encode_scene(const SceneInfo& scene) {
@@ -420,6 +537,7 @@ std::string encode_scene(const SceneInfo& scene) {
       {"max_deformation", finite_or_null(scene.max_deformation)},
       {"branches", std::move(branches)},
       {"task", task_object(scene)},
+      {"instruments", instruments_array(scene)},
       {"surface", json{{"vertices", std::move(vertices)}, {"triangles", std::move(triangles)}}}}
       .dump(-1, ' ', false, json::error_handler_t::replace);
 }
@@ -457,32 +575,48 @@ std::string encode_ack(std::string_view command, bool queued) {
 }
 
 std::string state_summary_json(const Snapshot& s) {
-  return json{{"tick", s.tick},
-              {"t", finite_or_null(s.t)},
-              {"scene_generation", s.scene_generation},
-              {"run", run_state_name(s.run)},
-              {"link", link_state_name(s.link)},
-              {"insertion", finite_or_null(s.report.insertion)},
-              {"rotation", finite_or_null(s.report.rotation)},
-              {"insertion_speed", finite_or_null(s.insertion_speed)},
-              {"f_proximal", finite_or_null(s.report.f_proximal)},
-              {"f_fused", finite_or_null(s.report.f_fused)},
-              {"contacts", s.report.contacts},
-              {"tip_branch_index", s.tip_branch_index},
-              {"tip_arc_length", finite_or_null(s.tip_arc_length)},
-              {"force_warning", s.force_warning},
-              {"n_nodes", s.n_nodes},
-              {"telemetry", json{{"ticks", s.telemetry.ticks},
-                                 {"overruns", s.telemetry.overruns},
-                                 {"period_p50", finite_or_null(s.telemetry.period_p50)},
-                                 {"period_p99", finite_or_null(s.telemetry.period_p99)},
-                                 {"period_p999", finite_or_null(s.telemetry.period_p999)},
-                                 {"period_max", finite_or_null(s.telemetry.period_max)},
-                                 {"compute_p50", finite_or_null(s.telemetry.compute_p50)},
-                                 {"compute_p99", finite_or_null(s.telemetry.compute_p99)},
-                                 {"compute_p999", finite_or_null(s.telemetry.compute_p999)},
-                                 {"compute_max", finite_or_null(s.telemetry.compute_max)}}}}
-      .dump();
+  json j{{"tick", s.tick},
+         {"t", finite_or_null(s.t)},
+         {"scene_generation", s.scene_generation},
+         {"run", run_state_name(s.run)},
+         {"link", link_state_name(s.link)},
+         {"insertion", finite_or_null(s.report.insertion)},
+         {"rotation", finite_or_null(s.report.rotation)},
+         {"insertion_speed", finite_or_null(s.insertion_speed)},
+         {"f_proximal", finite_or_null(s.report.f_proximal)},
+         {"f_fused", finite_or_null(s.report.f_fused)},
+         {"contacts", s.report.contacts},
+         {"tip_branch_index", s.tip_branch_index},
+         {"tip_arc_length", finite_or_null(s.tip_arc_length)},
+         {"force_warning", s.force_warning},
+         {"n_nodes", s.n_nodes},
+         {"telemetry", json{{"ticks", s.telemetry.ticks},
+                            {"overruns", s.telemetry.overruns},
+                            {"period_p50", finite_or_null(s.telemetry.period_p50)},
+                            {"period_p99", finite_or_null(s.telemetry.period_p99)},
+                            {"period_p999", finite_or_null(s.telemetry.period_p999)},
+                            {"period_max", finite_or_null(s.telemetry.period_max)},
+                            {"compute_p50", finite_or_null(s.telemetry.compute_p50)},
+                            {"compute_p99", finite_or_null(s.telemetry.compute_p99)},
+                            {"compute_p999", finite_or_null(s.telemetry.compute_p999)},
+                            {"compute_max", finite_or_null(s.telemetry.compute_max)}}}};
+  // an instrument set: the driven one (the fields above) and every instrument
+  if (s.n_instruments > 1) {
+    j["driven"] = s.driven;
+    json list = json::array();
+    for (int k = 0; k < std::min(s.n_instruments, kMaxSnapshotInstruments); ++k) {
+      const InstrumentSnapshot& is = s.instruments[static_cast<std::size_t>(k)];
+      list.push_back(json{{"insertion", finite_or_null(is.report.insertion)},
+                          {"rotation", finite_or_null(is.report.rotation)},
+                          {"f_proximal", finite_or_null(is.report.f_proximal)},
+                          {"force_command", finite_or_null(is.force_command)},
+                          {"contacts", is.report.contacts},
+                          {"tip_branch_index", is.tip_branch_index},
+                          {"n_nodes", is.n_nodes}});
+    }
+    j["instruments"] = std::move(list);
+  }
+  return j.dump();
 }
 
 std::optional<ClientMessage> decode_client_message(std::string_view text,
@@ -579,6 +713,20 @@ std::optional<ClientMessage> decode_client_message(std::string_view text,
       *targets[k] = it->get<bool>();
     }
     out.command.type = T::kKeys;
+    return out;
+  }
+  if (type == "instrument") {
+    // which instrument of a set the keys drive (docs/training-view.md "Instrument sets")
+    if (!only_keys({"type", "index"})) return std::nullopt;
+    const auto it = j.find("index");
+    if (it == j.end() || !it->is_number_integer() || it->get<std::int64_t>() < 0 ||
+        it->get<std::int64_t>() >= kMaxSnapshotInstruments) {
+      error = "\"instrument\" message needs an integer field \"index\" in [0, " +
+              std::to_string(kMaxSnapshotInstruments - 1) + "]";
+      return std::nullopt;
+    }
+    out.command.type = T::kInstrument;
+    out.command.instrument = static_cast<int>(it->get<std::int64_t>());
     return out;
   }
   error = "unknown message type \"" + type + "\"";

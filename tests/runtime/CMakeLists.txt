@@ -14,3 +14,6 @@ af_test(runtime_feedback_test SOURCES feedback_test.cpp DEPS af_runtime af_io af
 af_test(runtime_device_channels_test SOURCES device_channels_test.cpp DEPS af_runtime af_device
         af_io af_sim TIMEOUT 120)
 af_test(runtime_task_test SOURCES task_test.cpp DEPS af_runtime TIMEOUT 60)
+# the runtime with an instrument set: the coaxial step, a channel per instrument, the keys
+af_test(runtime_instrument_set_test SOURCES instrument_set_test.cpp DEPS af_runtime af_device
+        af_io af_sim TIMEOUT 180)

@@ -18,6 +18,9 @@
 namespace af {
 
 constexpr int kMaxSnapshotNodes = 1024;
+/// Largest number of instruments a snapshot describes (an instrument set, docs/runtime.md
+/// "Instrument sets").
+constexpr int kMaxSnapshotInstruments = 3;
 
 enum class RunState : std::uint8_t { kRunning = 0, kPaused = 1, kStopped = 2 };
 
@@ -38,7 +41,25 @@ struct LoopTelemetry {
   std::uint64_t periods = 0;
 };
 
+/// One instrument of the snapshot: its nodes in Snapshot::x, its report and its command.
+struct InstrumentSnapshot {
+  int first_node = 0;                ///< its first node in Snapshot::x / contact_force
+  int n_nodes = 0;                   ///< its nodes there (proximal first, tip last)
+  StepReport report;                 ///< its own forces at this tick
+  double insertion_speed = 0.0;      ///< [m/s]
+  double force_command = 0.0;        ///< [N] sent to its device channel after safety
+  double torque_command = 0.0;       ///< [N m]
+  int tip_branch_index = -1;         ///< branch of the vessel its tip is in
+  double tip_arc_length = 0.0;       ///< [m] along that branch
+  double device_normal_force = 0.0;  ///< [N] from the lumen of the instrument around it
+};
+
 /// State of the session at one tick; trivially copyable, fixed size.
+///
+/// With one instrument, `n_instruments` is 1 and instruments[0] repeats the top-level fields.
+/// With an instrument set, the top-level report, commands, speed and tip fields are those of the
+/// driven instrument, x / contact_force hold every instrument's nodes one after the other (outer
+/// first) and instruments[k] says where each one's are.
 struct Snapshot {
   std::uint64_t tick = 0;
   std::uint64_t scene_generation = 0;            ///< changes when the scenario is switched or reset
@@ -60,6 +81,19 @@ struct Snapshot {
   int n_nodes = 0;
   std::array<std::array<float, 3>, kMaxSnapshotNodes> x{};  ///< [m] node positions
   std::array<float, kMaxSnapshotNodes> contact_force{};     ///< [N] per-node F_c
+  int n_instruments = 1;  ///< 1, or the instruments of the set (outer first)
+  int driven = 0;         ///< the instrument the keys (and a one-channel device) move
+  std::array<InstrumentSnapshot, kMaxSnapshotInstruments> instruments{};
+};
+
+/// One instrument of the scene, for views.
+struct InstrumentInfo {
+  std::string name;           ///< preset or user name
+  bool catheter = false;      ///< a tube (inner radius > 0): drawn wider, with a tip marker
+  double radius = 0.0;        ///< [m] outer radius of its distal section
+  double inner_radius = 0.0;  ///< [m] lumen radius, 0 for a solid wire
+  double length = 0.0;        ///< [m]
+  int n_nodes = 0;
 };
 
 /// Static description of the current scene for views (changes only with scene_generation).
@@ -74,6 +108,8 @@ struct SceneInfo {
   std::vector<std::uint32_t> surface_triangles;
   double max_deformation = 3.0e-3;  ///< [m] the collision model's cap (for warnings)
   std::optional<TaskSpec> task;     ///< the scenario's training task, if any
+  /// every instrument, outer first (one entry for a single instrument)
+  std::vector<InstrumentInfo> instruments;
 };
 
 /// Metrics of a session (issue 6 §7), accumulated every tick.
@@ -91,8 +127,17 @@ struct SessionMetrics {
 
 /// A command from a view. Keys are held-state: the virtual device moves while held.
 struct UiCommand {
-  enum class Type : std::uint8_t { kStart, kPause, kReset, kStop, kScenario, kKeys } type;
+  enum class Type : std::uint8_t {
+    kStart,
+    kPause,
+    kReset,
+    kStop,
+    kScenario,
+    kKeys,
+    kInstrument,  ///< drive instrument `instrument` of the set (ignored when it has none)
+  } type;
   bool push = false, pull = false, rotate_ccw = false, rotate_cw = false;  ///< for kKeys
+  int instrument = 0;                ///< for kInstrument: 0 (outer) .. kMaxSnapshotInstruments - 1
   std::array<char, 128> scenario{};  ///< for kScenario: a built-in name, NUL-terminated
 };
 

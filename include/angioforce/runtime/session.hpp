@@ -54,6 +54,10 @@ struct SessionOptions {
   double duration = 0.0;  ///< [s] of session time; 0 = until stopped
   /// virtual device: play this trajectory; without one, the keys (UiCommand::kKeys) drive it
   std::optional<Trajectory> trajectory;
+  /// virtual device and an instrument set: one trajectory per instrument (outer first; as
+  /// Scenario::trajectories), played when the scene has as many instruments; otherwise (and
+  /// for a scene of one instrument, which plays `trajectory`) the keys drive the driven one
+  std::vector<Trajectory> trajectories;
   double key_speed = 0.020;         ///< [m/s] push/pull speed of the keys
   double key_rotation_speed = 1.0;  ///< [rad/s]
   std::string record_path;          ///< .afrec to write; empty: no recording

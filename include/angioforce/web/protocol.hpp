@@ -31,20 +31,32 @@ constexpr std::size_t kMaxClientMessageBytes = 1024;
 ///   [64]  i32 contacts                       [68] i32 tip_branch_index
 ///   [72]  f64 x kStateScalars, in the order of `state_scalar_names()`
 ///   [kStateHeaderBytes] f32 x[3 * n_nodes] node positions [m], then f32 contact_force[n_nodes] [N]
+///   only with kFlagInstrumentSet (an instrument set, docs/training-view.md "Instrument sets"),
+///   then: u32 n_instruments, u32 driven, and per instrument (outer first) u32 first_node,
+///   u32 n_nodes, i32 contacts, i32 tip_branch_index, f64 x kInstrumentScalars in the order of
+///   `instrument_scalar_names()`. A frame of one instrument has no such part (as before sets).
 constexpr std::uint32_t kStateMagic = 0x31534641u;  // bytes 'A' 'F' 'S' '1'
 constexpr int kStateScalars = 32;
 constexpr std::size_t kStateHeaderBytes = 72 + 8 * kStateScalars;  // 328
+constexpr int kInstrumentScalars = 19;
+/// bytes of the instrument-set part for n instruments
+constexpr std::size_t instrument_part_bytes(int n) {
+  return 8 + static_cast<std::size_t>(n) * (16 + 8 * kInstrumentScalars);
+}
 
 enum StateFlag : std::uint32_t {
   kFlagForceWarning = 1u << 0,          ///< |f_proximal| above the threshold this tick
   kFlagExcessiveDeformation = 1u << 1,  ///< report.events has kEventExcessiveDeformation
   kFlagNonFinite = 1u << 2,             ///< report.events has kEventNonFinite
   kFlagInputRejected = 1u << 3,         ///< report.events has kEventInputRejected
+  kFlagInstrumentSet = 1u << 4,         ///< the frame ends with the instrument-set part
 };
 
 /// Names of the f64 fields of the state frame in their order (units in docs/training-view.md).
 const std::vector<std::string>& state_scalar_names();
 
+/// Names of the f64 fields of each instrument in the instrument-set part, in their order.
+const std::vector<std::string>& instrument_scalar_names();
 /// Encodes the snapshot as the binary state frame. n_nodes is clamped to [0, kMaxSnapshotNodes].
 std::string encode_state(const Snapshot& s);
 /// Decodes a binary state frame (for tests and tools). Returns nullopt on any size, magic or
