@@ -45,7 +45,7 @@ namespace {
 const std::string kSetScenario =
     std::string(AF_SOURCE_DIR) + "/scenarios/arch-cobra-over-wire.json";
 std::vector<std::string> set_overrides() {
-  return {"instruments.0.n_nodes=40", "instruments.1.n_nodes=40"};
+  return {"instruments.0.n_nodes=60", "instruments.1.n_nodes=60"};
 }
 
 SessionOptions set_options() {
@@ -120,15 +120,15 @@ TEST(InstrumentSet, TheSnapshotCarriesEveryInstrumentAndTheKeysMoveOnlyTheDriven
   Snapshot a = snapshot_after(s, 0.4);
   ASSERT_EQ(a.n_instruments, 2);
   EXPECT_EQ(a.driven, 1);
-  EXPECT_EQ(a.instruments[0].n_nodes, 40);
-  EXPECT_EQ(a.instruments[1].n_nodes, 40);
-  EXPECT_EQ(a.instruments[1].first_node, 40);
-  EXPECT_EQ(a.n_nodes, 80);
+  EXPECT_EQ(a.instruments[0].n_nodes, 60);
+  EXPECT_EQ(a.instruments[1].n_nodes, 60);
+  EXPECT_EQ(a.instruments[1].first_node, 60);
+  EXPECT_EQ(a.n_nodes, 120);
   EXPECT_EQ(a.instruments[0].report.insertion, 0.0);  // the catheter held still
   EXPECT_GT(a.instruments[1].report.insertion, 0.005);
   EXPECT_EQ(a.report.insertion, a.instruments[1].report.insertion);  // top level: the driven
   // the wire's nodes in the snapshot are its state's: its tip is the last of them
-  const auto& tip = a.x[static_cast<std::size_t>(a.instruments[1].first_node + 39)];
+  const auto& tip = a.x[static_cast<std::size_t>(a.instruments[1].first_node + 59)];
   EXPECT_NEAR(tip[0], a.instruments[1].report.p_tip.x(), 1e-6);
   EXPECT_NEAR(tip[2], a.instruments[1].report.p_tip.z(), 1e-6);
 
@@ -188,8 +188,8 @@ TEST(InstrumentSet, TwoDeviceChannelsDriveTheSetBitForBitAndTheThirdIsCommandedZ
   EmulatorOptions eo;
   eo.version = 2;
   eo.channels = 3;
-  eo.trajectory = make_constant_speed(0.02, 1.0);              // the catheter
-  eo.channel_trajectories = {make_constant_speed(0.04, 1.0),   // the wire
+  eo.trajectory = make_constant_speed(0.06, 1.0);              // the catheter
+  eo.channel_trajectories = {make_constant_speed(0.08, 1.0),   // the wire
                              make_constant_speed(0.01, 1.0)};  // no instrument
   const DeviceRun r = run_device(eo, aft::wide_limits());
   ASSERT_TRUE(r.ok);
@@ -255,7 +255,7 @@ TEST(InstrumentSet, AVersionOneDeviceDrivesTheDrivenInstrumentAndTheOthersHold) 
   eo.trajectory = make_constant_speed(0.03, 1.0);
   const DeviceRun r = run_device(eo, aft::wide_limits());
   ASSERT_TRUE(r.ok);
-  EXPECT_EQ(r.link.version, proto::kVersion1);
+  EXPECT_EQ(r.link.version, proto::kVersion);
   ASSERT_EQ(r.last.n_instruments, 2);
   EXPECT_EQ(r.last.driven, 1);                             // the wire, chosen by default
   EXPECT_EQ(r.last.instruments[0].report.insertion, 0.0);  // the catheter held
