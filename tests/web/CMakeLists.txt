@@ -1,6 +1,6 @@
 # the training view: protocol, asset resolution, the server over real sockets, and the
 # end-to-end browser test (Debian chromium driven by playwright-core)
-af_test(web_test SOURCES protocol_test.cpp static_files_test.cpp server_test.cpp
+af_test(web_test SOURCES protocol_test.cpp protocol_set_test.cpp static_files_test.cpp server_test.cpp
         DEPS af_web TIMEOUT 120)
 add_executable(web_demo web_demo.cpp)
 target_link_libraries(web_demo PRIVATE af_options af_web)
@@ -30,6 +30,15 @@ if(AF_NODE AND TARGET web_assets)
     SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS e2e
     # alone: a browser beside two CPU-bound tests on 2 cores misses its screenshot timeouts
     RUN_SERIAL TRUE)
+  # an instrument set (a catheter over a wire): both driven from the keys, both drawn
+  add_test(NAME web_e2e_coaxial
+           COMMAND ${AF_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_coaxial.mjs
+                   --angioforce $<TARGET_FILE:angioforce>
+                   --scenario ${PROJECT_SOURCE_DIR}/scenarios/arch-cobra-over-wire.json
+                   --web-dir ${AF_WEB_DIST} --out ${CMAKE_BINARY_DIR}/web-e2e-coaxial)
+  set_tests_properties(web_e2e_coaxial PROPERTIES
+    ENVIRONMENT "AF_WEB_NODE_MODULES=${AF_WEB_NODE_MODULES}"
+    SKIP_RETURN_CODE 77 TIMEOUT 600 LABELS e2e RUN_SERIAL TRUE)
 endif()
 
 # clients that never read, against a real haptic session (the haptic loop is not held up)

@@ -9,6 +9,7 @@ import * as THREE from 'three';
 import { ContrastTransport, opacity } from './contrast.js';
 import { CINE_RATE, D_OVERVIEW, DoseCounter, IMAGING_FIELDS, XrayControl } from './dose.js';
 import { MM, branchPoints } from './geometry.js';
+import { drawXrayInstruments } from './instruments.js';
 import { carmAxes, craLabel, laoLabel } from './patient.js';
 
 const CINE_MAX_FRAMES = 90; // frames kept of a run (the count goes on)
@@ -163,6 +164,7 @@ export class Fluoro {
     box.getCenter(this.center);
     this.extent = Math.max(10, box.getSize(new THREE.Vector3()).length() / 2);
     this.radius = Math.max(0.35, (scene.instrument_radius || 0) * MM);
+    this.instruments = scene.instruments?.length > 1 ? scene.instruments : null; // a set
     this.dsaLayer = null;
     this.sceneBranches = scene.branches; // as sent (the e2e test's own flow prediction reads them)
     this.contrast = new ContrastTransport(scene.branches);
@@ -490,7 +492,10 @@ export class Fluoro {
 
     // the instrument: radiopaque, darkest at the tip marker
     const s = this.state;
-    if (s && s.nNodes >= 2) {
+    if (s && this.instruments && s.instruments?.length > 1) {
+      // an instrument set: every instrument, a catheter with its tip marker (instruments.js)
+      this.instrumentTips = drawXrayInstruments(ctx, project, s, this.instruments, this.dpr, 0.35);
+    } else if (s && s.nNodes >= 2) {
       ctx.lineCap = 'round';
       ctx.lineJoin = 'round';
       ctx.strokeStyle = 'rgba(6,7,8,0.96)';

@@ -4,9 +4,10 @@ import './style.css';
 
 import { clock, fmt, prettyName } from './format.js';
 import { Fluoro, setupFluoroControls } from './fluoro.js';
+import { InstrumentPanel, instrumentForKey, instrumentHooks, instrumentLabel } from './instruments.js';
 import { craLabel, laoLabel } from './patient.js';
 import { Plots } from './plots.js';
-import { DEFAULT_SCALARS, decodeState, metricsCsv, metricsJson, msg } from './protocol.js';
+import { DEFAULT_INSTRUMENT_SCALARS, DEFAULT_SCALARS, decodeState, metricsCsv, metricsJson, msg } from './protocol.js';
 import { Scene3D } from './scene3d.js';
 import { TaskPanel, targetMarker, taskReportRows, withPageMetrics } from './task.js';
 
@@ -18,6 +19,7 @@ const app = {
   ws: null,
   connected: false,
   scalars: DEFAULT_SCALARS,
+  instrumentScalars: DEFAULT_INSTRUMENT_SCALARS,
   scenarios: [],
   scene: null,
   state: null,
@@ -49,6 +51,11 @@ window.__af = {
   get metrics() { return app.metrics; },
   get task() { return app.scene?.task ?? null; },
   get spotsShown() { return view3d.spots.count; },
+  // an instrument set: the engine's numbers per instrument and what the views drew
+  get instruments() { return instrumentHooks(app.state); },
+  get driven() { return app.state?.driven ?? 0; },
+  get drawn3d() { return view3d.set.hooks(); },
+  get xrayTips() { return fluoro.instrumentTips ?? []; },
 };
 
 // worst duration of each part of the page [ms] (read by the browser test)
@@ -64,6 +71,7 @@ const fluoro = new Fluoro($('fluoro-canvas'), $('fluoro-host'));
 const fluoroControls = setupFluoroControls(fluoro); // pedals, contrast, collimation, dose
 const plots = new Plots($('plot-components'), $('plot-resultant'));
 const taskPanel = new TaskPanel($('card-force'));
+const instrumentPanel = new InstrumentPanel($('card-instruments'), (k) => send(msg.instrument(k)));
 buildWeights();
 
 // ---- connection --------------------------------------------------------------------------
@@ -117,6 +125,7 @@ function onText(text) {
     case 'hello':
       app.scenarios = m.scenarios ?? [];
       if (Array.isArray(m.state_scalars)) app.scalars = m.state_scalars;
+      if (Array.isArray(m.instrument_scalars)) app.instrumentScalars = m.instrument_scalars;
       fillScenarios();
       break;
     case 'scene':
@@ -124,6 +133,7 @@ function onText(text) {
       timed('scene3d', () => view3d.setScene(m));
       timed('fluoroScene', () => fluoro.setScene(m));
       taskPanel.setScene(m);
+      instrumentPanel.setScene(m);
       view3d.setMarkers(targetMarker(m.task, m.branches), [], 1);
       plots.components.clear();
       plots.resultant.clear();
@@ -156,7 +166,7 @@ function onText(text) {
 function onState(buffer) {
   let s;
   try {
-    s = decodeState(buffer, app.scalars);
+    s = decodeState(buffer, app.scalars, app.instrumentScalars);
   } catch (e) {
     toast(`Bad state frame: ${e.message}`);
     return;
@@ -239,7 +249,10 @@ function updateDom(s) {
   $('ok-msg').hidden = s.forceWarning || deform || lost;
   $('card-force').classList.toggle('danger', s.forceWarning);
 
-  // motion
+  // motion (of the driven instrument of a set)
+  instrumentPanel.update(s);
+  $('m-instrument').textContent = instrumentPanel.active ? instrumentLabel(app.scene, s.driven) : '';
+  $('plot-instrument').textContent = instrumentPanel.active ? instrumentLabel(app.scene, s.driven) : '';
   $('m-insertion').textContent = fmt(s.insertion * 1000, 1);
   $('m-speed').textContent = fmt(s.insertion_speed * 1000, 1);
   $('m-rotation').textContent = fmt(s.rotation * DEG, 0);
@@ -402,6 +415,13 @@ function releaseKeys(notify = true) {
   if (changed && notify) send(msg.keys(app.keys));
 }
 window.addEventListener('keydown', (e) => {
+  // an instrument set: Tab (Shift+Tab) and 1/2/3 choose the driven instrument
+  const pick = instrumentPanel.active && !e.repeat && !e.ctrlKey && !e.altKey && !e.metaKey ? instrumentForKey(e, app.scene.instruments.length, app.state?.driven ?? 0) : null;
+  if (pick !== null && !(e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement)) {
+    e.preventDefault();
+    send(msg.instrument(pick));
+    return;
+  }
   if (!(e.code in KEYMAP) && !(e.key in KEYMAP)) return;
   e.preventDefault();
   setKey(KEYMAP[e.code] ? e.code : e.key, true);

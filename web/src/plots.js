@@ -1,6 +1,7 @@
 // Live force plots (uPlot): the four component forces, and the resultant ones (sum, fused,
 // proximal reaction, and the force commanded to the device) with the safe-limit lines, over the
-// last 10 s.
+// last 10 s. With an instrument set each instrument keeps its own history and the plots show
+// the driven one (docs/training-view.md "Instrument sets").
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 
@@ -25,8 +26,8 @@ class ForcePlot {
   constructor(host, series, withThreshold) {
     this.host = host;
     this.series = series;
-    this.t = [];
-    this.y = series.map(() => []);
+    this.bufs = [{ t: [], y: series.map(() => []) }]; // per instrument
+    this.shown = 0;
     this.threshold = 0.5;
     this.tNow = 0;
     const self = this;
@@ -79,22 +80,35 @@ class ForcePlot {
     ctx.restore();
   }
 
-  push(s) {
+  // the shown instrument's history
+  // (an instrument without a history yet, e.g. right after a new scene: the first one's)
+  get t() {
+    return (this.bufs[this.shown] ?? this.bufs[0]).t;
+  }
+
+  get y() {
+    return (this.bufs[this.shown] ?? this.bufs[0]).y;
+  }
+
+  /** Appends the values of `s` (a state frame, or one instrument of it) to instrument k's
+   *  history. */
+  push(s, k = 0) {
+    while (this.bufs.length <= k) this.bufs.push({ t: [], y: this.series.map(() => []) });
+    const b = this.bufs[k];
     // time went back: a reset or a new scenario
-    if (this.t.length && s.t < this.t[this.t.length - 1]) this.clear();
-    this.t.push(s.t);
-    this.series.forEach((ser, i) => this.y[i].push(Number.isFinite(s[ser.key]) ? s[ser.key] : null));
-    while (this.t.length && this.t[0] < s.t - WINDOW_S - 0.5) {
-      this.t.shift();
-      for (const a of this.y) a.shift();
+    if (b.t.length && s.t < b.t[b.t.length - 1]) this.clear();
+    b.t.push(s.t);
+    this.series.forEach((ser, i) => b.y[i].push(Number.isFinite(s[ser.key]) ? s[ser.key] : null));
+    while (b.t.length && b.t[0] < s.t - WINDOW_S - 0.5) {
+      b.t.shift();
+      for (const a of b.y) a.shift();
     }
     this.tNow = s.t;
     if (Number.isFinite(s.force_threshold)) this.threshold = s.force_threshold;
   }
 
   clear() {
-    this.t = [];
-    this.y = this.series.map(() => []);
+    this.bufs = [{ t: [], y: this.series.map(() => []) }];
   }
 
   redraw() {
@@ -111,8 +125,20 @@ export class Plots {
   }
 
   push(s) {
-    this.components.push(s);
-    this.resultant.push(s);
+    if (s.instruments?.length > 1) {
+      // a set: every instrument's history, the driven one shown
+      s.instruments.forEach((ins, k) => {
+        this.components.push(ins, k);
+        this.resultant.push(ins, k);
+      });
+      this.components.shown = s.driven;
+      this.resultant.shown = s.driven;
+    } else {
+      this.components.push(s);
+      this.resultant.push(s);
+      this.components.shown = 0;
+      this.resultant.shown = 0;
+    }
     ++this.points;
   }
 

@@ -13,6 +13,15 @@ export const FLAG_FORCE_WARNING = 1;
 export const FLAG_EXCESSIVE_DEFORMATION = 2;
 export const FLAG_NON_FINITE = 4;
 export const FLAG_INPUT_REJECTED = 8;
+export const FLAG_INSTRUMENT_SET = 16;
+
+// the per-instrument names of an instrument set's part (the server's hello says them too)
+export const DEFAULT_INSTRUMENT_SCALARS = [
+  'insertion', 'rotation', 'tip_x', 'tip_y', 'tip_z',
+  'f_collision', 'f_friction', 'f_blood', 'f_viscous', 'f_sum', 'f_fused', 'f_proximal',
+  'torque_proximal', 'max_deformation', 'insertion_speed', 'tip_arc_length',
+  'force_command', 'torque_command', 'f_device',
+];
 
 // the names the server sent in its hello; this default matches protocol version 1
 export const DEFAULT_SCALARS = [
@@ -26,7 +35,7 @@ export const DEFAULT_SCALARS = [
 ];
 
 /** Decodes one binary state frame; throws Error naming the problem. */
-export function decodeState(buffer, scalars = DEFAULT_SCALARS) {
+export function decodeState(buffer, scalars = DEFAULT_SCALARS, instrumentScalars = DEFAULT_INSTRUMENT_SCALARS) {
   const headerBytes = SCALARS_AT + 8 * scalars.length;
   if (buffer.byteLength < headerBytes) throw new Error(`state frame of ${buffer.byteLength} bytes is too short`);
   const dv = new DataView(buffer);
@@ -34,8 +43,14 @@ export function decodeState(buffer, scalars = DEFAULT_SCALARS) {
   const version = dv.getUint16(4, true);
   if (version !== PROTOCOL_VERSION) throw new Error(`state frame: version ${version} not supported`);
   const nNodes = dv.getUint32(8, true);
-  if (buffer.byteLength !== headerBytes + 16 * nNodes) throw new Error('state frame: size does not match n_nodes');
   const flags = dv.getUint32(12, true);
+  const nodesEnd = headerBytes + 16 * nNodes;
+  const set = (flags & FLAG_INSTRUMENT_SET) !== 0;
+  const perInstrument = 16 + 8 * instrumentScalars.length;
+  const nSet = set && buffer.byteLength >= nodesEnd + 8 ? dv.getUint32(nodesEnd, true) : 0;
+  if (set ? nSet < 2 || nSet > 3 || buffer.byteLength !== nodesEnd + 8 + nSet * perInstrument : buffer.byteLength !== nodesEnd) {
+    throw new Error('state frame: size does not match n_nodes');
+  }
   const s = {
     link: LINK_STATES[dv.getUint8(6)] ?? 'unknown',
     run: RUN_STATES[dv.getUint8(7)] ?? 'unknown',
@@ -57,6 +72,27 @@ export function decodeState(buffer, scalars = DEFAULT_SCALARS) {
   const body = buffer.slice(headerBytes);
   s.x = new Float32Array(body, 0, 3 * nNodes);
   s.contactForce = new Float32Array(body, 12 * nNodes, nNodes);
+  // every instrument (docs/training-view.md "Instrument sets"): one, or the set's part
+  s.driven = 0;
+  s.instruments = [{ index: 0, firstNode: 0, nNodes, x: s.x, contactForce: s.contactForce, contacts: s.contacts, tipBranch: s.tipBranch, t: s.t, force_threshold: s.force_threshold }];
+  for (const k of instrumentScalars) if (k in s) s.instruments[0][k] = s[k];
+  if (nSet > 0) {
+    s.driven = dv.getUint32(nodesEnd + 4, true);
+    s.instruments = [];
+    for (let k = 0, at = nodesEnd + 8; k < nSet; ++k, at += perInstrument) {
+      const first = dv.getUint32(at, true);
+      const n = dv.getUint32(at + 4, true);
+      if (first + n > nNodes) throw new Error('state frame: an instrument\'s nodes lie outside the frame');
+      const ins = {
+        index: k, firstNode: first, nNodes: n,
+        x: s.x.subarray(3 * first, 3 * (first + n)), contactForce: s.contactForce.subarray(first, first + n),
+        contacts: dv.getInt32(at + 8, true), tipBranch: dv.getInt32(at + 12, true),
+        t: s.t, force_threshold: s.force_threshold,
+      };
+      for (let i = 0; i < instrumentScalars.length; ++i) ins[instrumentScalars[i]] = dv.getFloat64(at + 16 + 8 * i, true);
+      s.instruments.push(ins);
+    }
+  }
   return s;
 }
 
@@ -65,6 +101,7 @@ export const msg = {
   command: (type) => JSON.stringify({ type }),
   scenario: (name) => JSON.stringify({ type: 'scenario', name }),
   keys: (k) => JSON.stringify({ type: 'keys', push: k.push, pull: k.pull, ccw: k.ccw, cw: k.cw }),
+  instrument: (index) => JSON.stringify({ type: 'instrument', index }),
 };
 
 /** Metrics as the downloadable JSON and CSV (same fields and CSV columns as GET

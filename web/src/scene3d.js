@@ -6,6 +6,7 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 
 import { DynamicTube, MM, branchPoints, sceneBox, tubeGeometry } from './geometry.js';
 import { forceColor } from './format.js';
+import { InstrumentTubes } from './instruments.js';
 import { ANTERIOR, LEFT, SUPERIOR } from './patient.js';
 
 const MAX_NODES = 1024;
@@ -57,6 +58,8 @@ export class Scene3D {
     );
     this.tip.visible = false;
     this.scene.add(this.tip);
+    // an instrument set: one tube per instrument (instruments.js) instead of the one above
+    this.set = new InstrumentTubes(this.scene);
 
     // contacts: instanced spheres coloured by force
     this.contacts = new THREE.InstancedMesh(
@@ -183,6 +186,8 @@ export class Scene3D {
     // the instrument is drawn at least 1/300 of the scene's size so that it stays visible
     const diag = this.box.getSize(new THREE.Vector3()).length();
     this.radius = Math.max(0.45, diag / 300, (scene.instrument_radius || 0) * MM);
+    this.set.setScene(scene, Math.max(0.45, diag / 300));
+    if (this.set.active) this.radius = Math.max(0.45, diag / 300);
     this.fit();
   }
 
@@ -214,10 +219,14 @@ export class Scene3D {
    *  the colour scale. */
   setState(s, maxForce) {
     const n = s.nNodes;
-    this.tube.update(s.x, n, this.radius);
-    if (n > 0) {
-      const k = 3 * (n - 1);
-      this.tip.position.set(s.x[k] * MM, s.x[k + 1] * MM, s.x[k + 2] * MM);
+    // a set: every instrument's tube, the bright tip on the driven one
+    const set = this.set.active && s.instruments?.length > 1;
+    this.tube.update(s.x, set ? 0 : n, this.radius);
+    if (set) this.set.update(s);
+    const tipOf = set ? s.instruments[s.driven] ?? s.instruments[0] : s;
+    if (tipOf.nNodes > 0) {
+      const k = 3 * (tipOf.nNodes - 1);
+      this.tip.position.set(tipOf.x[k] * MM, tipOf.x[k + 1] * MM, tipOf.x[k + 2] * MM);
       this.tip.scale.setScalar(this.radius * 1.6);
       this.tip.visible = true;
     } else {
