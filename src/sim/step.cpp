@@ -662,6 +662,20 @@ void integrate_positions(StepCtx& c) noexcept {
   c.rep.f_proximal = parts[0] + parts[1] + parts[2] + parts[3] + rest;
 }
 
+// atan2(y, x) for the small angles of the reference twist: for x > 0 and |y| <= x / 16 the odd
+// series of atan(y / x) to z^13 (truncation below 1e-17 relative), else the library's atan2. The
+// two differ by about an ulp; the series costs one division and seven multiply-adds
+inline double small_angle_atan2(double y, double x) noexcept {
+  if (!(x > 0.0) || !(std::abs(y) <= 0.0625 * x)) return std::atan2(y, x);
+  const double z = y / x;
+  const double z2 = z * z;
+  const double p =
+      -1.0 / 3.0 +
+      z2 * (1.0 / 5.0 +
+            z2 * (-1.0 / 7.0 + z2 * (1.0 / 9.0 + z2 * (-1.0 / 11.0 + z2 * (1.0 / 13.0)))));
+  return z + z * z2 * p;
+}
+
 // time-parallel transport of every edge's reference director to its new tangent, then the
 // reference twist between neighbouring edges (Bergou et al. 2010, docs/physics.md §1)
 void transport_frames(StepCtx& c) noexcept {
@@ -678,13 +692,21 @@ void transport_frames(StepCtx& c) noexcept {
     const Vec3 t = l > 0.0 ? Vec3((1.0 / l) * dv) : d;
     Vec3 a = transport(w.tangent[e], t, s.ref_dir[e]);
     a -= a.dot(t) * t;  // keep it exactly orthogonal and unit
-    const double na = a.norm();
-    const Vec3 r = na > 1e-12 ? Vec3((1.0 / na) * a) : any_orthogonal(t);
+    const double a2 = a.squaredNorm();
+    Vec3 r;
+    if (std::abs(a2 - 1.0) < 1e-8) {
+      // a rotated unit vector: one Newton step of 1/sqrt(a2) from 1 restores the unit length to
+      // rounding (what is left is of order (a2 - 1)^2), without a root or a division
+      r = (1.5 - 0.5 * a2) * a;
+    } else {
+      const double na = std::sqrt(a2);
+      r = na > 1e-12 ? Vec3((1.0 / na) * a) : any_orthogonal(t);
+    }
     s.ref_dir[e] = r;
     w.tangent[e] = t;
     if (e == 0) continue;
     const Vec3 pa = transport(w.tangent[e - 1], t, s.ref_dir[e - 1]);
-    w.ref_twist[e] = std::atan2(pa.cross(r).dot(t), pa.dot(r));
+    w.ref_twist[e] = small_angle_atan2(pa.cross(r).dot(t), pa.dot(r));
   }
 }
 
