@@ -309,6 +309,7 @@ struct Element {
 };
 
 constexpr double kDampingOnset = 50e-6;  // [m] deformation over which the contact damper engages
+constexpr double kSixth = 1.0 / 6.0;     // Simpson's weights (a product, not a division per node)
 
 Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, double len,
                      double stiff_len, double mass, const Vec3& v, double omega) noexcept {
@@ -321,7 +322,7 @@ Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, dou
     el.k = ls.contact_stiffness * len;
     el.f0 = calc_collision_force(dX, 0.0, el.k, 0.0);
     el.d = fp.collision.damping_ratio * 2.0 * std::sqrt(el.k * mass);
-    if (dX < kDampingOnset) el.d *= dX / kDampingOnset;
+    if (dX < kDampingOnset) el.d *= dX * (1.0 / kDampingOnset);
     const Vec3 vr = v - ls.wall_velocity;
     const Vec3 vt = vr - vr.dot(ls.n_wall) * ls.n_wall;
     const double v0 = fp.friction.stick_velocity;
@@ -351,7 +352,7 @@ Element calc_element(const ForceParams& fp, const LumenSample& ls, double r, dou
   // the damper engages over the first kDampingOnset of deformation: switched on whole, it
   // would add D dX/dt in one step each time an element reaches the wall, i.e. at every node
   // passage of a rod sliding along it (docs/physics.md §3)
-  if (dX < kDampingOnset) el.d *= dX / kDampingOnset;
+  if (dX < kDampingOnset) el.d *= dX * (1.0 / kDampingOnset);
   // friction (eq. 3) against the surface sliding (axial, lateral, rotational), as the viscous
   // coefficient mu F_c / sqrt(s^2 + v0^2): the kernel's Coulomb value at speed sqrt(s^2+v0^2)
   const Vec3 v_t = v - v.dot(ls.n_wall) * ls.n_wall;
@@ -399,8 +400,8 @@ void calc_wall_forces(StepCtx& c) noexcept {
   for (int i = c.k; i < n; ++i) {
     // the node's share: h/6 of each free edge; the first free node also half of its edge to
     // the sheath (trapezoid: that edge has no midpoint element)
-    double len = (i + 1 < n ? m.edge_len[i] / 6.0 : 0.0);
-    len += (i > c.k ? m.edge_len[i - 1] / 6.0 : 0.5 * m.edge_len[i - 1]);
+    double len = (i + 1 < n ? m.edge_len[i] * kSixth : 0.0);
+    len += (i > c.k ? m.edge_len[i - 1] * kSixth : 0.5 * m.edge_len[i - 1]);
     const double cell = 0.5 * ((i + 1 < n ? m.edge_len[i] : m.edge_len[i - 1]) +
                                (i > 0 ? m.edge_len[i - 1] : m.edge_len[i]));
     const double l_c =
@@ -418,7 +419,7 @@ void calc_wall_forces(StepCtx& c) noexcept {
     if (w.samples[i].contact_stiffness > 0.0) w.f[i] += moving_wall_force(el, w.samples[i]);
   }
   for (int e = c.k; e + 1 < n; ++e) {
-    const double len = 4.0 * m.edge_len[e] / 6.0;
+    const double len = 4.0 * m.edge_len[e] * kSixth;
     const double r = 0.5 * (m.radius[e] + m.radius[e + 1]);
     const double mass = 0.5 * (m.mass[e] + m.mass[e + 1]) * len / m.edge_len[e];
     const Element el = calc_element(fp, w.samples_mid[e], r, len, len, mass,
@@ -516,17 +517,18 @@ void assemble_system(StepCtx& c) noexcept {
   const int n0 = std::max(0, c.k - 1);
   // blocks from two nodes before the first free one on: the solve reads their coupling to it
   const int b0 = std::max(0, c.k - 2);
+  const double inv_dt = 1.0 / dt, inv_dt2 = inv_dt * inv_dt;  // [1/s], [1/s^2]
   std::fill(w.band.begin() + static_cast<std::ptrdiff_t>(b0) * kBlockStride, w.band.end(), 0.0);
   const BlockBand a{w.band.data(), n};
   for (int i = n0; i < n; ++i) {
-    add_diag_scalar(a, i, m.mass[i] / (dt * dt));
+    add_diag_scalar(a, i, m.mass[i] * inv_dt2);
     if (i < c.k) continue;
-    add_diag_scalar(a, i, (m.spec.mass_damping * m.mass[i] + w.viscous_c[i]) / dt);
+    add_diag_scalar(a, i, (m.spec.mass_damping * m.mass[i] + w.viscous_c[i]) * inv_dt);
     if (w.contact_k[i] > 0.0) {
       const Vec3& nn = w.contact_n[i];
       const Mat3 nnt = nn * nn.transpose();
-      const Mat3 blk = (w.contact_k[i] + w.contact_d[i] / dt) * nnt +
-                       (w.friction_c[i] / dt) * (Mat3::Identity() - nnt);
+      const Mat3 blk = (w.contact_k[i] + w.contact_d[i] * inv_dt) * nnt +
+                       (w.friction_c[i] * inv_dt) * (Mat3::Identity() - nnt);
       add_diag_block(a, i, blk);
     }
   }
@@ -536,8 +538,8 @@ void assemble_system(StepCtx& c) noexcept {
     if (w.mid_k[e] <= 0.0) continue;
     const Vec3& nn = w.mid_n[e];
     const Mat3 nnt = nn * nn.transpose();
-    const Mat3 blk = 0.25 * ((w.mid_k[e] + w.mid_d[e] / dt) * nnt +
-                             (w.mid_cf[e] / dt) * (Mat3::Identity() - nnt));
+    const Mat3 blk = 0.25 * ((w.mid_k[e] + w.mid_d[e] * inv_dt) * nnt +
+                             (w.mid_cf[e] * inv_dt) * (Mat3::Identity() - nnt));
     add_diag_block(a, e, blk);
     add_diag_block(a, e + 1, blk);
     add_offdiag_block(a, e, blk);
@@ -578,7 +580,7 @@ void assemble_system(StepCtx& c) noexcept {
     }
   }
   for (int i = c.k; i < n; ++i) {
-    const Vec3 b = m.mass[i] * s.v[i] / dt + w.f[i] + w.viscous_c[i] * w.blood_v[i];
+    const Vec3 b = (m.mass[i] * inv_dt) * s.v[i] + w.f[i] + w.viscous_c[i] * w.blood_v[i];
     set3(w.rhs, i, b);
   }
 }
@@ -597,9 +599,8 @@ void solve_positions(StepCtx& c) noexcept {
   if (k >= 2) rhs(k) -= a.c(k - 2).cwiseProduct(dx(k - 2));
   if (k >= 1 && k + 1 < n) rhs(k + 1) -= a.c(k - 1).cwiseProduct(dx(k - 1));
   const BlockBand af{a.node(k), n - k};
-  c.ok = block_ldlt(af);
+  c.ok = block_ldlt_factor_solve(af, w.rhs.data() + 3 * k);
   if (!c.ok) return;
-  block_ldlt_solve(af, w.rhs.data() + 3 * k);
   std::copy(w.rhs.begin() + 3 * k, w.rhs.end(), w.dx.begin() + 3 * k);
 }
 
@@ -612,6 +613,7 @@ void integrate_positions(StepCtx& c) noexcept {
   State& s = c.s;
   const double dt = c.dt;
   const Vec3& d = m.spec.access.direction;
+  const double inv_dt = 1.0 / dt;  // [1/s] (products instead of divisions per node)
   // parts[i]: the axial share of component i (collision, friction, blood, viscous); motion[i]:
   // of it, what vanishes when the rod is still (contact damping, friction, the drag of the
   // rod's own velocity; docs/physics.md "What the hand feels"); rest: inertia, mass damping,
@@ -634,8 +636,8 @@ void integrate_positions(StepCtx& c) noexcept {
   };
   for (int i = 0; i < c.n; ++i) {
     const Vec3 dxi = get3(w.dx, i);
-    const Vec3 v_new = dxi / dt;
-    Vec3 inert = m.mass[i] * (v_new - s.v[i]) / dt - s.f_applied[i] -
+    const Vec3 v_new = inv_dt * dxi;
+    Vec3 inert = (m.mass[i] * inv_dt) * (v_new - s.v[i]) - s.f_applied[i] -
                  Vec3(0.0, 0.0, -m.spec.gravity * m.mass[i]);
     if (i >= c.k) {
       inert += m.spec.mass_damping * m.mass[i] * v_new;
@@ -721,6 +723,7 @@ void solve_twist(StepCtx& c) noexcept {
   const int ne = n - 1;
   const int ke = c.k - 1;
   const double beta = m.spec.stiffness_damping;
+  const double inv_dt = 1.0 / dt, inv_dt2 = inv_dt * inv_dt;  // [1/s], [1/s^2]
   for (int e = 0; e < ne; ++e) w.dphi[e] = (e < ke) ? c.in.rotation - s.twist[e] : 0.0;
   const int nf = ne - ke;
   for (int f = 0; f < nf; ++f) {
@@ -731,8 +734,8 @@ void solve_twist(StepCtx& c) noexcept {
     const double cf = 0.5 * (m.radius[e] * m.radius[e] * w.friction_c[e] +
                              m.radius[e + 1] * m.radius[e + 1] * w.friction_c[e + 1]) +
                       rm * rm * w.mid_cf[e];
-    double diag = jm / (dt * dt) + (m.spec.mass_damping * jm + cf) / dt;
-    double tau = jm * s.twist_rate[e] / dt;
+    double diag = jm * inv_dt2 + (m.spec.mass_damping * jm + cf) * inv_dt;
+    double tau = jm * s.twist_rate[e] * inv_dt;
     if (e > 0) {
       // twist at node e: m_e = phi_e - phi_{e-1} + reference twist
       const double kt = m.node_gj[e];
@@ -787,7 +790,7 @@ void solve_twist(StepCtx& c) noexcept {
   for (int f = 0; f < nf; ++f) w.dphi[ke + f] = w.trhs[f];
   for (int e = 0; e < ne; ++e) {
     s.twist[e] += w.dphi[e];
-    s.twist_rate[e] = w.dphi[e] / dt;
+    s.twist_rate[e] = w.dphi[e] * inv_dt;
   }
   if (ke >= 1 && ke < ne) {
     const double kt = m.node_gj[ke];
@@ -806,6 +809,7 @@ void report_forces(StepCtx& c) noexcept {
   const int ne = n - 1;
   const double dt = c.dt;
   const ForceParams& fp = m.spec.forces;
+  const double inv_dt = 1.0 / dt;  // [1/s]
   StepReport& rep = c.rep;
   for (int i = 0; i < n; ++i) {
     NodeContact& nc = s.contact[i];
@@ -817,7 +821,7 @@ void report_forces(StepCtx& c) noexcept {
     // eq. (1) as the implicit step applied it: the start-of-step spring (from the kernel, in
     // calc_wall_forces) plus its linear increment and the damper on the deformation rate
     const double fc = std::max(
-        0.0, w.contact_f0[i] + w.contact_k[i] * into_wall + w.contact_d[i] * into_wall / dt);
+        0.0, w.contact_f0[i] + w.contact_k[i] * into_wall + w.contact_d[i] * into_wall * inv_dt);
     const Vec3 vr = s.v[i] - w.samples[i].wall_velocity;  // a device's wall may move
     const Vec3 v_t = vr - vr.dot(nn) * nn;
     const double omega =
@@ -842,7 +846,7 @@ void report_forces(StepCtx& c) noexcept {
     const double rm = 0.5 * (m.radius[e] + m.radius[e + 1]);
     const double dX = rm - w.samples_mid[e].clearance + into_wall;
     const double fc =
-        std::max(0.0, w.mid_f0[e] + w.mid_k[e] * into_wall + w.mid_d[e] * into_wall / dt);
+        std::max(0.0, w.mid_f0[e] + w.mid_k[e] * into_wall + w.mid_d[e] * into_wall * inv_dt);
     const Vec3 vmr = vm - w.samples_mid[e].wall_velocity;
     const Vec3 v_t = vmr - vmr.dot(nn) * nn;
     const double om = s.twist_rate[e];

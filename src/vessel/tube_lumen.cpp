@@ -414,7 +414,7 @@ void TubeLumen::Impl::fill(const SegEval& e, int j, LumenSample& s) const noexce
   s.clearance = e.r - d;
   // wall normal: from the point toward the axis (into the lumen); on the axis any orthogonal
   if (d > 1e-12)
-    s.n_wall = Vec3(e.ex, e.ey, e.ez) / d;
+    s.n_wall = (1.0 / d) * Vec3(e.ex, e.ey, e.ez);  // one division, not three
   else
     s.n_wall = any_orthogonal(c.tangent);
   s.branch_index = c.branch_index;
