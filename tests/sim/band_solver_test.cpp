@@ -92,4 +92,50 @@ TEST(BandSolverTest, SameInputSameBits) {
   EXPECT_EQ(0, std::memcmp(x1.data(), x2.data(), 900 * sizeof(double)));
 }
 
+TEST_P(BandSolver, OnePassFactorSolveGivesTheSameBits) {
+  // the step's one-pass factor + forward substitution runs the same operations in the same
+  // order as block_ldlt then block_ldlt_solve: expected equal factor and solution, bit for bit
+  const int n = GetParam();
+  const Problem p = make_problem(n, 31u + n);
+  std::vector<double> b1 = p.band, b2 = p.band;
+  Eigen::VectorXd x1 = p.rhs, x2 = p.rhs;
+  ASSERT_TRUE(af::detail::block_ldlt(BlockBand{b1.data(), n}));
+  af::detail::block_ldlt_solve(BlockBand{b1.data(), n}, x1.data());
+  ASSERT_TRUE(af::detail::block_ldlt_factor_solve(BlockBand{b2.data(), n}, x2.data()));
+  EXPECT_EQ(0, std::memcmp(b1.data(), b2.data(), b1.size() * sizeof(double)));
+  EXPECT_EQ(0, std::memcmp(x1.data(), x2.data(), static_cast<std::size_t>(3 * n) * sizeof(double)));
+}
+
+}  // namespace
+
+namespace {
+
+TEST(TridiagSolveTest, MatchesDenseSolve) {
+  // the twist's symmetric tridiagonal solve against Eigen's dense LU on a random diagonally
+  // dominant system; expected: the dense solution to a few ulps times the condition (about 2)
+  constexpr int n = 257;
+  std::mt19937 rng(5u);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> d(n), e(n, 0.0), b(n);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd r(n);
+  for (int i = 0; i < n; ++i) {
+    d[i] = 3.0 + u(rng);
+    a(i, i) = d[i];
+    if (i + 1 < n) {
+      e[i] = u(rng);
+      a(i, i + 1) = a(i + 1, i) = e[i];
+    }
+    b[i] = r(i) = u(rng);
+  }
+  ASSERT_TRUE(af::detail::tridiag_solve(d, e, b));
+  const Eigen::VectorXd ref = a.partialPivLu().solve(r);
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(b[i], ref(i), 1e-14 * ref.lpNorm<Eigen::Infinity>());
+}
+
+TEST(TridiagSolveTest, RejectsZeroPivot) {
+  std::vector<double> d{1.0, 1.0}, e{1.0, 0.0}, b{1.0, 2.0};  // expected: second pivot 1 - 1 = 0
+  EXPECT_FALSE(af::detail::tridiag_solve(d, e, b));
+}
+
 }  // namespace
