@@ -228,8 +228,10 @@ TEST(InstrumentSet, EachChannelsDeclaredLimitBindsTheSetsForcesAndNeverNaN) {
   eo.channel_caps[0].max_torque = 1e-4;
   eo.channel_caps[1].max_force = 0.01;
   eo.channel_caps[1].max_torque = 1e-5;
-  eo.trajectory = make_constant_speed(0.03, 1.5);
-  eo.channel_trajectories = {make_constant_speed(0.05, 1.5)};
+  // the catheter ahead of the wire, so that both resist the hand (a wire pushed ahead of the
+  // catheter drags the catheter forward, and the hand command of an assisting force is small)
+  eo.trajectory = make_constant_speed(0.05, 1.5);
+  eo.channel_trajectories = {make_constant_speed(0.03, 1.5)};
   eo.faults = parse_faults("stop@0.9,resume@1.1");
   const DeviceRun r = run_device(eo, aft::wide_limits(), 0.05);
   ASSERT_TRUE(r.ok);
