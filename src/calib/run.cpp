@@ -56,6 +56,21 @@ Trajectory trajectory_of(const std::vector<StepReport>& reference, const std::st
 
 namespace {
 
+// what weights.json records of the run: the scenario, the files and the calibrated model
+Provenance provenance_of(const CalibConfig& cfg, const Scenario& scen,
+                         const std::string& instrument, int n_nodes) {
+  Provenance p;
+  p.scenario = scen.name;
+  p.scenario_source = scen.source;
+  p.overrides = cfg.overrides;
+  p.train = cfg.train;
+  p.test = cfg.test;
+  p.instrument = instrument;
+  p.n_nodes = n_nodes;
+  p.dt = scen.spec.dt;
+  return p;
+}
+
 // an instrument set: every reference is a set trace; all instruments' motion is replayed in the
 // coaxial model, and instrument k's forces are compared with the reference's columns _k
 CalibRun run_set_calibration(const CalibConfig& cfg, const Scenario& scen) {
@@ -68,15 +83,9 @@ CalibRun run_set_calibration(const CalibConfig& cfg, const Scenario& scen) {
   const CoaxialModel model = build_coaxial_model(coaxial_spec_of(scen));
 
   CalibRun run;
-  run.provenance.scenario = scen.name;
-  run.provenance.scenario_source = scen.source;
-  run.provenance.overrides = cfg.overrides;
-  run.provenance.train = cfg.train;
-  run.provenance.test = cfg.test;
-  run.provenance.instrument = scen.instruments[static_cast<std::size_t>(k)].name;
+  run.provenance = provenance_of(cfg, scen, scen.instruments[static_cast<std::size_t>(k)].name,
+                                 model.models[static_cast<std::size_t>(k)].n_nodes);
   run.provenance.instrument_index = k;
-  run.provenance.n_nodes = model.models[static_cast<std::size_t>(k)].n_nodes;
-  run.provenance.dt = scen.spec.dt;
 
   auto add = [&](const std::string& path, bool held_out) {
     const std::vector<TraceRow> ref = read_trace_csv(path, k);
@@ -122,14 +131,7 @@ CalibRun run_calibration(const CalibConfig& cfg) {
   const Model model = build_model(scen.spec);
 
   CalibRun run;
-  run.provenance.scenario = scen.name;
-  run.provenance.scenario_source = scen.source;
-  run.provenance.overrides = cfg.overrides;
-  run.provenance.train = cfg.train;
-  run.provenance.test = cfg.test;
-  run.provenance.instrument = scen.spec.instrument.name;
-  run.provenance.n_nodes = model.n_nodes;
-  run.provenance.dt = scen.spec.dt;
+  run.provenance = provenance_of(cfg, scen, scen.spec.instrument.name, model.n_nodes);
 
   // each reference: read, replay its trajectory in our engine, align
   auto add = [&](const std::string& path, bool held_out) {
