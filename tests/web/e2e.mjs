@@ -18,45 +18,18 @@
 // `run` command, else the test's web_demo (fake session). Exit 0 pass, 1 fail, 77 skipped.
 import { spawn, spawnSync } from 'node:child_process';
 import fs from 'node:fs';
-import { createRequire } from 'node:module';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import zlib from 'node:zlib';
 
-const args = Object.fromEntries(process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []));
-const CHROMIUM = process.env.AF_CHROMIUM ?? '/usr/bin/chromium';
+import { args, check, failures, freePort, loadChromium, skip, sleep } from './e2e_common.mjs';
+
 const out = path.resolve(args.out ?? 'e2e-out');
 fs.mkdirSync(out, { recursive: true });
 
-function skip(why) {
-  console.log(`SKIP: ${why}`);
-  process.exit(77);
-}
-if (!fs.existsSync(CHROMIUM)) skip(`${CHROMIUM} not found (apt-get install chromium; scripts/install-deps.sh test)`);
-const nodeModules = process.env.AF_WEB_NODE_MODULES;
-if (!nodeModules || !fs.existsSync(path.join(nodeModules, 'playwright-core'))) skip('playwright-core not installed (build the web_assets target: npm ci)');
-const { chromium } = createRequire(path.join(nodeModules, 'noop.js'))('playwright-core');
-
-const failures = [];
-function check(ok, what) {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures.push(what);
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const { chromium, CHROMIUM } = loadChromium();
 
 // ---- server ------------------------------------------------------------------------------
-
-function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer();
-    s.on('error', reject);
-    s.listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
 
 const port = await freePort();
 const listen = `127.0.0.1:${port}`;

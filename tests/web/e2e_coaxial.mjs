@@ -11,42 +11,15 @@
 // Exit 0 pass, 1 fail, 77 skipped (no chromium or playwright-core).
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
-import { createRequire } from 'node:module';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 
-const args = Object.fromEntries(process.argv.slice(2).reduce((acc, a, i, all) => (a.startsWith('--') ? [...acc, [a.slice(2), all[i + 1]]] : acc), []));
-const CHROMIUM = process.env.AF_CHROMIUM ?? '/usr/bin/chromium';
+import { args, check, failures, freePort, loadChromium, sleep } from './e2e_common.mjs';
+
 const out = path.resolve(args.out ?? 'e2e-coaxial-out');
 fs.mkdirSync(out, { recursive: true });
 
-function skip(why) {
-  console.log(`SKIP: ${why}`);
-  process.exit(77);
-}
-if (!fs.existsSync(CHROMIUM)) skip(`${CHROMIUM} not found`);
-const nodeModules = process.env.AF_WEB_NODE_MODULES;
-if (!nodeModules || !fs.existsSync(path.join(nodeModules, 'playwright-core'))) skip('playwright-core not installed (build the web_assets target)');
-const { chromium } = createRequire(path.join(nodeModules, 'noop.js'))('playwright-core');
-
-const failures = [];
-function check(ok, what) {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures.push(what);
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-
-function freePort() {
-  return new Promise((resolve, reject) => {
-    const s = net.createServer();
-    s.on('error', reject);
-    s.listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
+const { chromium, CHROMIUM } = loadChromium();
 
 const port = await freePort();
 const listen = `127.0.0.1:${port}`;
