@@ -224,6 +224,7 @@ struct HapticSession::Impl::HapticLoop {
   void virtual_cycle(std::int64_t now) noexcept;
   DeviceInput calc_virtual_input() noexcept;
   void calc_device_inputs(const proto::MotionV2& m) noexcept;
+  DeviceInput limit_input(DeviceInput in, const DeviceInput& prev) const noexcept;
   void select_instrument(int k) noexcept;
   void bind_virtual_channels() noexcept;
   bool one_channel_set() const noexcept;
@@ -492,7 +493,6 @@ void HapticSession::Impl::HapticLoop::device_cycle(std::int64_t now, bool grid) 
   s_.link->poll(1e-9 * static_cast<double>(now), [&](const proto::MotionV2& m, std::uint16_t seq) {
     // catch up with a device that jumped (e.g. it moved while the link was down), per channel;
     // channel 0 from the engine's input
-    const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
     if (cur_->set) {
       // an instrument set: every instrument from its own channel (docs/runtime.md)
       last_sequence_ = seq;
@@ -506,12 +506,7 @@ void HapticSession::Impl::HapticLoop::device_cycle(std::int64_t now, bool grid) 
     for (int c = 0; c < m.n_channels && c < kMaxSafetyChannels; ++c) {
       const proto::ChannelMotion& mc = m.channel[static_cast<std::size_t>(c)];
       DeviceInput& prev = channel_input_[static_cast<std::size_t>(c)];
-      DeviceInput in{mc.insertion, mc.rotation};
-      if (std::abs(in.insertion - prev.insertion) > dmax)
-        in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
-      if (std::abs(in.rotation - prev.rotation) > rmax)
-        in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
-      prev = in;
+      prev = limit_input({mc.insertion, mc.rotation}, prev);
     }
     const DeviceInput in = channel_input_[0];
     last_sequence_ = seq;
@@ -633,14 +628,6 @@ void HapticSession::Impl::HapticLoop::select_instrument(int k) noexcept {
 // to where both were when it was chosen. Each is caught up at the input speed limits.
 void HapticSession::Impl::HapticLoop::calc_device_inputs(const proto::MotionV2& m) noexcept {
   const int n = cur_->n_instruments();
-  const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
-  auto limit = [&](DeviceInput in, const DeviceInput& prev) {
-    if (std::abs(in.insertion - prev.insertion) > dmax)
-      in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
-    if (std::abs(in.rotation - prev.rotation) > rmax)
-      in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
-    return in;
-  };
   for (int k = 0; k < n; ++k) set_in_[static_cast<std::size_t>(k)] = cur_->state_of(k).input;
   if (m.n_channels <= 1) {
     const proto::ChannelMotion& mc = m.channel[0];
@@ -649,14 +636,26 @@ void HapticSession::Impl::HapticLoop::calc_device_inputs(const proto::MotionV2& 
       clutch_ = {in.insertion - mc.insertion, in.rotation - mc.rotation};
       clutch_valid_ = true;
     }
-    in = limit({mc.insertion + clutch_.insertion, mc.rotation + clutch_.rotation}, in);
+    in = limit_input({mc.insertion + clutch_.insertion, mc.rotation + clutch_.rotation}, in);
     return;
   }
   for (int k = 0; k < std::min<int>(n, m.n_channels); ++k) {
     const proto::ChannelMotion& mc = m.channel[static_cast<std::size_t>(k)];
     DeviceInput& in = set_in_[static_cast<std::size_t>(k)];
-    in = limit({mc.insertion, mc.rotation}, in);
+    in = limit_input({mc.insertion, mc.rotation}, in);
   }
+}
+
+// a device sample caught up with the engine's input at the input speed limits (a device that
+// jumped, e.g. it moved while the link was down, is followed at that speed)
+DeviceInput HapticSession::Impl::HapticLoop::limit_input(DeviceInput in,
+                                                         const DeviceInput& prev) const noexcept {
+  const double dmax = s_.opt.max_input_speed * dt_, rmax = s_.opt.max_input_rotation_speed * dt_;
+  if (std::abs(in.insertion - prev.insertion) > dmax)
+    in.insertion = prev.insertion + (in.insertion > prev.insertion ? dmax : -dmax);
+  if (std::abs(in.rotation - prev.rotation) > rmax)
+    in.rotation = prev.rotation + (in.rotation > prev.rotation ? rmax : -rmax);
+  return in;
 }
 
 // one coaxial step of the set with this tick's inputs
